@@ -1,0 +1,38 @@
+"""ament_python package superhelix_ros (colcon build, or pip install)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "superhelix_ros"
+ROS_WHEELS = [
+    "ros-rclpy[fastrtps]",
+    "ros-geometry-msgs",
+    "ros-sensor-msgs",
+    "ros-nav-msgs",
+    "ros-std-msgs",
+    "ros-std-srvs",
+    "ros-visualization-msgs",
+    "ros-rosgraph-msgs",
+]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="Superhelical insect-sperm flagellum swimmer (SBT/RFT) for ROS 2",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "msg_adapters", "msg_adapters.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+    ],
+    install_requires=["numpy", "scipy"],
+    extras_require={
+        "ros": ROS_WHEELS,
+        "test": ["pytest", "rosbags", "mcap", "ruff"],
+    },
+    zip_safe=True,
+    entry_points={"console_scripts": ["superhelix = superhelix_ros.cli:main"]},
+)

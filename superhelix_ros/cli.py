@@ -1,0 +1,269 @@
+"""The ``superhelix`` command line: ``simulate``, ``table`` and ``resistance``.
+
+Bad input (a gait out of range, an unknown species, an unresolvable resolution) is reported as
+one line on stderr with exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import os
+
+# These matrices are small for a threaded BLAS: one thread is faster and steadier (see README).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+from typing import Any
+
+from .model import (  # noqa: E402
+    SPECIES,
+    Gait,
+    Scales,
+    SuperhelixError,
+    get_species,
+    helix_resistance,
+    preset,
+    species_names,
+    swim,
+)
+from .model.convergence import convergence_report  # noqa: E402
+from .model.gait import parse_chirality  # noqa: E402
+from .model.species import wavelength_factor  # noqa: E402
+from .model.swimming import SwimResult, make_solver  # noqa: E402
+
+GAIT_FIELDS = ("R", "K", "r", "c", "N", "a")
+CHIRALITY_LABEL = {1: "same", -1: "opposite"}
+
+
+class ProgressBar:
+    """A one-line text progress bar on stderr."""
+
+    def __init__(self, total: float, width: int = 30, stream=sys.stderr) -> None:
+        self.total, self.width, self.stream = total, width, stream
+        self.start = time.perf_counter()
+
+    def update(self, done: float, label: str = "") -> None:
+        """Redraw at ``done`` of ``total`` units of work."""
+        frac = min(1.0, done / self.total) if self.total else 1.0
+        fill = int(round(frac * self.width))
+        elapsed = time.perf_counter() - self.start
+        self.stream.write(f"\r[{'#' * fill}{'.' * (self.width - fill)}] {frac * 100:5.1f}% "
+                          f"{elapsed:5.1f}s {label:<28.28s}")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the bar's line."""
+        self.stream.write("\n")
+        self.stream.flush()
+
+
+def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float | None]:
+    overrides = {k: getattr(args, k) for k in GAIT_FIELDS if getattr(args, k) is not None}
+    if args.species:
+        if args.chirality is None:
+            raise SuperhelixError("--chirality is required with --species: use same or opposite")
+        chi = parse_chirality(args.chirality)
+        sp = get_species(args.species)
+        return preset(sp.name, chi, **overrides), sp.name, wavelength_factor(sp, chi)
+    missing = [k for k in GAIT_FIELDS if k not in overrides and k != "c"]
+    if missing:
+        raise SuperhelixError(
+            "without --species give the whole gait: missing " + ", ".join(f"--{m}" for m in missing)
+        )
+    overrides.setdefault("c", 0.0)
+    return Gait(chirality=args.chirality or "same", **overrides), None, None
+
+
+def result_record(result: SwimResult, species: str | None) -> dict[str, Any]:
+    """JSON-ready record of a swim result (keys of ``superhelix simulate --json``)."""
+    g = result.gait
+    return {
+        "species": species,
+        "chirality": CHIRALITY_LABEL[g.chirality],
+        "model": result.model,
+        "gait": {k: getattr(g, k) for k in GAIT_FIELDS},
+        "L": result.L,
+        "eps": result.eps,
+        "c0": result.c0,
+        "modes": result.resolution.modes,
+        "resolution": result.resolution.as_dict(),
+        "U_mean": [float(x) for x in result.U_mean],
+        "U_tilde": result.U_tilde,
+        "Uz_mean": result.Uz_mean,
+        "direction": result.direction,
+        "Ub_mean": [float(x) for x in result.Ub_mean],
+        "eta": result.eta,
+        "wall_time": result.wall_time,
+    }
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """``superhelix simulate``: mean swimming of one gait."""
+    gait, species, factor = _gait_from_args(args)
+    result = swim(gait, args.model, modes=args.modes)
+    record = result_record(result, species)
+    if args.convergence:
+        record["convergence"] = convergence_report(gait, args.model, result.resolution)
+    if args.json:
+        print(json.dumps(record))
+        return 0
+    chir = CHIRALITY_LABEL[gait.chirality]
+    if species:
+        print(f"species      {species} ({chir} chirality)")
+        print(f"             2-D -> 3-D minor wavelength applied: f = 1 - chi*alpha*K_s = "
+              f"{factor:.5f} (K = K_s/f, R = R_s f, a = a_s f)")
+    else:
+        print(f"gait         given directly ({chir} chirality, no wavelength correction)")
+    print("gait         " + "  ".join(f"{k}={getattr(gait, k):.5g}" for k in GAIT_FIELDS))
+    print(f"length       L' = {gait.param_length:.5g}   L = {result.L:.5g}   "
+          f"eps = {result.eps:.4e}   c0 = {result.c0:.5g}")
+    solver = make_solver(gait, args.model, result.resolution)
+    res = result.resolution
+    print(f"resolution   model {args.model}: modes M = {res.modes}, {solver.disc.panels} panels x "
+          f"{res.order} = {solver.disc.size} nodes, {res.time_samples} time samples/period")
+    u = result.U_mean
+    print(f"<U> (lab)    ({u[0]:+.5g}, {u[1]:+.5g}, {u[2]:+.5g})")
+    print(f"U~           {result.U_tilde:.5g}  (units of the minor wave speed c_m)")
+    print(f"<U_z>        {result.Uz_mean:+.5g}  ({result.direction} the wave)")
+    ub = result.Ub_mean
+    print(f"<U_b> (body) ({ub[0]:+.5g}, {ub[1]:+.5g}, {ub[2]:+.5g})")
+    print(f"eta          {result.eta * 100:.4g} %")
+    if gait.has_scales:
+        sc = Scales.from_wave(gait.k_m, gait.c_m)
+        print(f"physical     mean speed {sc.to_si_velocity(result.U_tilde) * 1e6:.4g} um/s, "
+              f"time unit {sc.time * 1e3:.4g} ms, length unit {sc.length * 1e6:.4g} um")
+    if args.convergence:
+        est = record["convergence"]["estimate"]
+        print(f"convergence  largest relative change of U~, eta on refinement: {est:.2e}")
+    print(f"wall time    {result.wall_time:.3f} s")
+    return 0
+
+
+def table_rows(model: str, progress: ProgressBar | None = None) -> list[dict[str, Any]]:
+    """All species × both chiralities, with published/converged values where model.md has them."""
+    rows = []
+    names = species_names()
+    for i, name in enumerate(names):
+        sp = SPECIES[name]
+        for j, chi in enumerate((1, -1)):
+            case = 2 * i + j
+            gait = preset(name, chi)
+            counter = {"n": 0}
+
+            def tick(case=case, label=f"{name} {CHIRALITY_LABEL[chi]}", counter=counter):
+                counter["n"] += 1
+                if progress is not None:
+                    progress.update(case + counter["n"] / 4.0 * 0.999, label)
+
+            result = swim(gait, model, progress=tick)
+            rec = result_record(result, name)
+            sign = "+" if chi == 1 else "-"
+            for source in ("published", "converged"):
+                ref = getattr(sp, source) or {}
+                if f"U{sign}" in ref:
+                    rec[source] = {"U_tilde": ref[f"U{sign}"], "eta": ref[f"eta{sign}"]}
+                    rec[source]["dU"] = result.U_tilde / ref[f"U{sign}"] - 1
+                    rec[source]["deta"] = result.eta / ref[f"eta{sign}"] - 1
+            rows.append(rec)
+            if progress is not None:
+                progress.update(case + 1, f"{name} {CHIRALITY_LABEL[chi]}")
+    return rows
+
+
+def cmd_table(args: argparse.Namespace) -> int:
+    """``superhelix table``: the species table."""
+    start = time.perf_counter()
+    bar = ProgressBar(2 * len(SPECIES))
+    rows = table_rows(args.model, bar)
+    bar.close()
+    total = time.perf_counter() - start
+    if args.json:
+        print(json.dumps({"model": args.model, "rows": rows, "wall_time": total}))
+        return 0
+    print(f"model {args.model}; U in units of c_m; published/converged values from model.md §6")
+    head = (f"{'species':20s} {'chir':8s} {'modes':>5s} {'U~':>8s} {'<U_z>':>9s} {'eta %':>7s}"
+            f" {'V meas':>6s} {'U~ pub':>7s} {'dU':>7s} {'eta pub':>7s} {'deta':>7s}"
+            f" {'U~ conv':>7s} {'dU':>8s}")
+    print(head)
+    print("-" * len(head))
+    for row in rows:
+        sp = SPECIES[row["species"]]
+        pub, conv = row.get("published"), row.get("converged")
+        line = (f"{row['species']:20s} {row['chirality']:8s} {row['modes']:5d} "
+                f"{row['U_tilde']:8.4f} {row['Uz_mean']:+9.4f} {row['eta'] * 100:7.3f} "
+                f"{sp.V if sp.V is not None else float('nan'):6.2f}")
+        if pub:
+            line += (f" {pub['U_tilde']:7.3f} {pub['dU'] * 100:+6.1f}% {pub['eta'] * 100:7.2f}"
+                     f" {pub['deta'] * 100:+6.1f}%")
+        if conv:
+            line += f" {conv['U_tilde']:7.4f} {conv['dU'] * 100:+7.3f}%"
+        print(line.replace("nan", "  - "))
+    print(f"wall time {total:.1f} s")
+    return 0
+
+
+def cmd_resistance(args: argparse.Namespace) -> int:
+    """``superhelix resistance``: 6×6 resistance matrix of a rigid helix."""
+    start = time.perf_counter()
+    R, res = helix_resistance(args.turns, args.pitch_angle, args.eps, args.model, args.modes)
+    wall = time.perf_counter() - start
+    if args.json:
+        print(json.dumps({"R": R.tolist(), "turns": args.turns, "pitch_angle": args.pitch_angle,
+                          "eps": args.eps, "model": args.model, "modes": res.modes,
+                          "wall_time": wall}))
+        return 0
+    print(f"rigid helix: {args.turns:g} turns, pitch angle {args.pitch_angle:g} deg, "
+          f"eps = {args.eps:g}, model {args.model}, modes {res.modes}")
+    print("R (rows: Fx Fy Fz Tx Ty Tz on the fluid; columns: Ux Uy Uz Wx Wy Wz), mu = 1")
+    for row in R:
+        print("  " + " ".join(f"{x:+11.5f}" for x in row))
+    print(f"wall time {wall:.3f} s")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``superhelix``."""
+    parser = argparse.ArgumentParser(prog="superhelix", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("simulate", help="mean swimming of one gait")
+    sim.add_argument("--species", help=f"preset: one of {', '.join(species_names())}")
+    sim.add_argument("--chirality", help="same or opposite (minor vs major helix)")
+    for name in GAIT_FIELDS:
+        sim.add_argument(f"--{name}", type=float, help=f"simulation value of {name} (overrides)")
+    sim.add_argument("--modes", type=int, help="Legendre modes (default: from the gait)")
+    sim.add_argument("--convergence", action="store_true", help="add a convergence report")
+    for p in (sim, sub.add_parser("table", help="all species, both chiralities")):
+        p.add_argument("--model", choices=("sbt", "rft"), default="sbt")
+        p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    res = sub.add_parser("resistance", help="6x6 resistance matrix of a rigid helix")
+    res.add_argument("--turns", type=float, required=True)
+    res.add_argument("--pitch-angle", type=float, required=True, help="degrees")
+    res.add_argument("--eps", type=float, required=True, help="a_max / L")
+    res.add_argument("--modes", type=int)
+    res.add_argument("--model", choices=("sbt", "rft"), default="sbt")
+    res.add_argument("--json", action="store_true")
+    sim.set_defaults(func=cmd_simulate)
+    sub.choices["table"].set_defaults(func=cmd_table)
+    res.set_defaults(func=cmd_resistance)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status (2 on bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SuperhelixError as exc:
+        print(f"superhelix: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("superhelix: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,165 @@
+"""Lab-frame kinematics on SE(3) (model.md §4): quaternions, the exact exponential map and a
+fourth-order Magnus (Lie-group) step, and the long-time limit of a periodic screw motion.
+
+The body frame ``E`` evolves by ``dE/dt = E [Ω]×`` (Ω in body components) and the body origin by
+``dx/dt = E U``; as a group element ``g = (E, x)`` this is ``dg/dt = g ξ^`` with the body twist
+``ξ = (U, Ω)``. Rotations are kept as unit quaternions ``(w, x, y, z)``; every step multiplies by
+an exact exponential, so orientations stay orthonormal to round-off.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "Pose",
+    "quat_multiply",
+    "quat_to_matrix",
+    "matrix_to_quat",
+    "quat_from_rotvec",
+    "se3_exp",
+    "twist_bracket",
+    "magnus_step",
+    "screw_mean_velocity",
+    "rotation_z",
+]
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Lab pose of the body frame: position ``x`` and unit quaternion ``q = (w, x, y, z)``."""
+
+    x: np.ndarray
+    q: np.ndarray
+
+    @classmethod
+    def identity(cls) -> Pose:
+        """Body frame at the lab origin, aligned with the lab axes."""
+        return cls(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """The frame ``E = [e_x e_y e_z]`` as a 3×3 rotation matrix."""
+        return quat_to_matrix(self.q)
+
+    def compose(self, dx: np.ndarray, dq: np.ndarray) -> Pose:
+        """``g · (dq, dx)``: a body-frame increment applied on the right."""
+        q = quat_multiply(self.q, dq)
+        return Pose(self.x + quat_to_matrix(self.q) @ dx, q / np.linalg.norm(q))
+
+
+def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p ⊗ q`` of quaternions (w, x, y, z)."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return np.array([
+        pw * qw - px * qx - py * qy - pz * qz,
+        pw * qx + px * qw + py * qz - pz * qy,
+        pw * qy - px * qz + py * qw + pz * qx,
+        pw * qz + px * qy - py * qx + pz * qw,
+    ])
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z, with w ≥ 0) of a rotation matrix (Shepperd's method)."""
+    tr = np.trace(m)
+    k = int(np.argmax([tr, m[0, 0], m[1, 1], m[2, 2]]))
+    if k == 0:
+        w = math.sqrt(1 + tr) / 2
+        q = np.array([w, (m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w),
+                      (m[1, 0] - m[0, 1]) / (4 * w)])
+    else:
+        i, j, m2 = (k - 1), k % 3, (k + 1) % 3
+        v = np.zeros(3)
+        v[i] = math.sqrt(max(0.0, 1 + m[i, i] - m[j, j] - m[m2, m2])) / 2
+        v[j] = (m[j, i] + m[i, j]) / (4 * v[i])
+        v[m2] = (m[m2, i] + m[i, m2]) / (4 * v[i])
+        w = (m[m2, j] - m[j, m2]) / (4 * v[i])
+        q = np.array([w, *v])
+    q = q / np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def quat_from_rotvec(w: np.ndarray) -> np.ndarray:
+    """``exp`` of a rotation vector as a unit quaternion."""
+    theta = float(np.linalg.norm(w))
+    half = theta / 2
+    scale = 0.5 - theta**2 / 48 if theta < 1e-6 else math.sin(half) / theta
+    return np.array([math.cos(half), *(scale * np.asarray(w))])
+
+
+def rotation_z(angle: float) -> np.ndarray:
+    """Rotation matrix about z by ``angle``."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def se3_exp(twist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact SE(3) exponential of a body twist ``(u, w)``: returns ``(dx, dq)`` with
+    ``dx = V u``, ``V = I + (1 - cos θ)/θ² W + (θ - sin θ)/θ³ W²`` and ``dq = exp(w)``."""
+    u, w = np.asarray(twist[:3], float), np.asarray(twist[3:], float)
+    theta = float(np.linalg.norm(w))
+    if theta < 1e-5:
+        b = 0.5 - theta**2 / 24
+        c = 1 / 6 - theta**2 / 120
+    else:
+        b = (1 - math.cos(theta)) / theta**2
+        c = (theta - math.sin(theta)) / theta**3
+    wu = np.cross(w, u)
+    dx = u + b * wu + c * np.cross(w, wu)
+    return dx, quat_from_rotvec(w)
+
+
+def twist_bracket(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Lie bracket of se(3) twists ``(u, w)``: ``[a, b] = (w_a × u_b - w_b × u_a, w_a × w_b)``."""
+    return np.concatenate([np.cross(a[3:], b[:3]) - np.cross(b[3:], a[:3]),
+                           np.cross(a[3:], b[3:])])
+
+
+_G1 = 0.5 - math.sqrt(3) / 6
+_G2 = 0.5 + math.sqrt(3) / 6
+
+
+def magnus_step(pose: Pose, twist: Callable[[float], np.ndarray], t: float, dt: float) -> Pose:
+    """One fourth-order Magnus step of ``dg/dt = g ξ^(t)`` from t to t + dt:
+    ``Θ = dt/2 (ξ1 + ξ2) + √3 dt²/12 [ξ1, ξ2]`` at the two Gauss points, ``g ← g exp(Θ)``.
+    Costs exactly two evaluations of ``twist``."""
+    x1, x2 = twist(t + _G1 * dt), twist(t + _G2 * dt)
+    theta = 0.5 * dt * (x1 + x2) + (math.sqrt(3) / 12) * dt * dt * twist_bracket(x1, x2)
+    dx, dq = se3_exp(theta)
+    return pose.compose(dx, dq)
+
+
+def screw_mean_velocity(rotation: np.ndarray, displacement: np.ndarray, period: float,
+                        tol: float = 1e-12) -> np.ndarray:
+    """Long-time mean lab velocity of the motion repeating the rigid displacement
+    ``g_T = (rotation, displacement)`` every ``period``, starting at the identity.
+
+    With axis ω̂ of the rotation, positions after n periods are ``Σ_k Q^k d``: the part of d
+    across ω̂ circles and stays bounded, so the mean is ``ω̂ (ω̂·d) / T`` (``d / T`` if Q = I).
+    """
+    w = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0],
+                  rotation[1, 0] - rotation[0, 1]])
+    if np.linalg.norm(w) < tol and np.trace(rotation) > 0:
+        return displacement / period
+    if np.linalg.norm(w) > 1e-6:
+        axis = w / np.linalg.norm(w)
+    else:  # rotation by nearly π: the axis spans the range of (Q + I)
+        sym = rotation + rotation.T + 2.0 * np.eye(3)
+        axis = sym[:, int(np.argmax(np.linalg.norm(sym, axis=0)))]
+        axis = axis / np.linalg.norm(axis)
+    return axis * float(axis @ displacement) / period

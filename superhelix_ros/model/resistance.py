@@ -1,0 +1,32 @@
+"""Rigid-body resistance (propulsion) matrices from the same slender-body operators."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import GaitError
+from .geometry import RigidHelix
+from .resolution import Resolution, default_resolution
+from .rft import RftSolver
+from .sbt import SbtSolver
+
+__all__ = ["helix_resistance"]
+
+
+def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, model: str = "sbt",
+                     modes: int | None = None) -> tuple[np.ndarray, Resolution]:
+    """6×6 resistance matrix of the rigid helix of :class:`RigidHelix` (arc length 2, μ = 1):
+    (U, Ω) → force and torque about the origin exerted on the fluid."""
+    for name, value, ok, allowed in (
+        ("turns", turns, turns > 0, "turns > 0"),
+        ("pitch angle", pitch_angle_deg, 0 < pitch_angle_deg < 90, "0 < DEG < 90"),
+        ("eps", eps, 0 < eps <= 0.05, "0 < eps <= 0.05"),
+    ):
+        if not math.isfinite(value) or not ok:
+            raise GaitError(f"{name} = {value:g} is out of range: allowed {allowed}")
+    curve = RigidHelix(turns, math.radians(pitch_angle_deg), 2.0 * eps)
+    resolution = default_resolution(turns, eps, modes=modes)
+    solver = {"sbt": SbtSolver, "rft": RftSolver}[model](curve, resolution)
+    return solver.resistance(0.0), resolution

@@ -1,0 +1,252 @@
+"""Free swimming: body-frame velocities over a period, the lab frame, the mean velocity and the
+hydrodynamic efficiency (model.md §4), and the fixed-cost stepper used in real time.
+
+For c = 0 the body-frame problem is 2π-periodic: U, Ω and the power are sampled at a few times,
+interpolated by trigonometric polynomials, and the lab motion over one period (a rigid screw
+``g_T``) is integrated with fourth-order Magnus steps. The mean lab velocity is the exact
+long-time limit of the repeated screw (:func:`screw_mean_velocity`).
+
+For c ≠ 0 the shape is exactly the c = 0 shape rotated about z by ``θ = -Kct``, so
+``U_c = R_z(-Kct) U_0``, ``Ω_c = R_z(-Kct) Ω_0 + Kc ẑ`` and the lab motion is that of c = 0:
+the default path solves c = 0 and rotates. :func:`integrate` is the general integrator that
+solves the c ≠ 0 problem directly at every stage (used to verify that reduction).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .filament import FilamentSolver
+from .gait import Gait
+from .kinematics import Pose, magnus_step, rotation_z, screw_mean_velocity
+from .resolution import Resolution, default_resolution
+from .rft import RftSolver
+from .sbt import SbtSolver
+
+__all__ = [
+    "MODELS",
+    "make_solver",
+    "TrigInterpolant",
+    "BodySignals",
+    "SwimResult",
+    "sample_period",
+    "swim",
+    "integrate",
+    "SwimmerState",
+    "Swimmer",
+    "PERIOD",
+]
+
+PERIOD = 2.0 * math.pi
+MODELS = {"sbt": SbtSolver, "rft": RftSolver}
+#: Magnus steps per period for the lab-frame integration of the interpolated signals.
+LAB_STEPS = 256
+
+
+def make_solver(gait: Gait, model: str = "sbt", resolution: Resolution | None = None,
+                modes: int | None = None) -> FilamentSolver:
+    """Solver of the given model for the gait's shape with c = 0 (see the module docstring),
+    at the default resolution unless one is given (``modes`` overrides only the modes)."""
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r} is not known: allowed {sorted(MODELS)}")
+    if resolution is None:
+        resolution = default_resolution(gait.minor_waves, gait.epsilon, gait.steepness,
+                                        modes=modes)
+    return MODELS[model](gait.replace(c=0.0).superhelix, resolution)
+
+
+class TrigInterpolant:
+    """Trigonometric interpolant of 2π-periodic samples taken at ``t_k = 2πk/n``.
+
+    ``g(t) = Σ_k (a_k cos kt + b_k sin kt)``, exact at the samples; for even n the Nyquist term
+    is ``a_{n/2} cos(nt/2)``. Evaluation costs O(n) whatever t.
+    """
+
+    def __init__(self, samples: np.ndarray) -> None:
+        samples = np.asarray(samples, float)
+        n = samples.shape[0]
+        coef = np.fft.rfft(samples, axis=0) / n
+        k = np.arange(coef.shape[0])
+        scale = np.where((k == 0) | ((n % 2 == 0) & (k == n // 2)), 1.0, 2.0)
+        self.k = k.astype(float)
+        self.a = (scale[:, None] * coef.real.reshape(len(k), -1))
+        self.b = (-scale[:, None] * coef.imag.reshape(len(k), -1))
+        self.shape = samples.shape[1:]
+
+    def __call__(self, t: float) -> np.ndarray:
+        kt = self.k * t
+        return (np.cos(kt) @ self.a + np.sin(kt) @ self.b).reshape(self.shape)
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Period mean (the k = 0 coefficient)."""
+        return self.a[0].reshape(self.shape)
+
+
+@dataclass(frozen=True)
+class BodySignals:
+    """c = 0 body-frame samples over one period: times, U, Ω, power, length."""
+
+    t: np.ndarray
+    U: np.ndarray
+    Omega: np.ndarray
+    power: np.ndarray
+    L: np.ndarray
+
+    @property
+    def twist(self) -> TrigInterpolant:
+        """Interpolant of the body twist ``ξ = (U, Ω)``."""
+        return TrigInterpolant(np.concatenate([self.U, self.Omega], axis=1))
+
+
+def sample_period(solver: FilamentSolver, samples: int,
+                  progress: Callable[[], None] | None = None) -> BodySignals:
+    """Solve at ``t_k = 2πk/samples`` (the solver's shape must be 2π-periodic, c = 0)."""
+    ts = PERIOD * np.arange(samples) / samples
+    sols = []
+    for t in ts:
+        sols.append(solver.solve(float(t)))
+        if progress is not None:
+            progress()
+    return BodySignals(ts, np.array([s.U for s in sols]), np.array([s.Omega for s in sols]),
+                       np.array([s.power for s in sols]), np.array([s.L for s in sols]))
+
+
+def period_screw(twist: Callable[[float], np.ndarray], steps: int = LAB_STEPS) -> Pose:
+    """Lab pose after one period from the identity (the rigid screw ``g_T``)."""
+    pose = Pose.identity()
+    dt = PERIOD / steps
+    for i in range(steps):
+        pose = magnus_step(pose, twist, i * dt, dt)
+    return pose
+
+
+@dataclass(frozen=True)
+class SwimResult:
+    """Averages of one gait (model.md §4): ``U_mean`` long-time mean lab velocity,
+    ``U_tilde = |U_mean|``, ``Uz_mean`` its z component (lab), ``Ub_mean`` body-frame mean of U,
+    ``eta`` efficiency ``ξ∥ L Ũ² / ⟨P⟩`` (a fraction), with the run's L, ε, c0, resolution."""
+
+    gait: Gait
+    model: str
+    U_mean: np.ndarray
+    U_tilde: float
+    Uz_mean: float
+    Ub_mean: np.ndarray
+    eta: float
+    power_mean: float
+    L: float
+    eps: float
+    c0: float
+    resolution: Resolution
+    signals: BodySignals
+    screw: Pose
+    wall_time: float = field(default=0.0)
+
+    @property
+    def direction(self) -> str:
+        """'with' the wave (⟨U_z⟩ > 0, waves travel towards +z) or 'against' it."""
+        return "with" if self.Uz_mean > 0 else "against"
+
+
+def body_mean_velocity(gait: Gait, signals: BodySignals) -> np.ndarray:
+    """Long-time mean of the body-frame U for the gait's c: for c = 0 the period mean; for
+    c ≠ 0, ``U_c = R_z(-Kct) U_0(t)`` keeps only the z mean unless Kc is an integer k, when the
+    k-th harmonic of U_0 adds a constant in-plane part."""
+    interp = TrigInterpolant(signals.U)
+    mean = interp.mean.copy()
+    kc = gait.K * gait.c
+    if kc == 0.0:
+        return mean
+    k = round(kc)
+    mean[:2] = 0.0
+    if abs(kc - k) < 1e-12 and 0 < abs(k) < len(interp.k):
+        # time mean of R_z(-kt) (a cos kt + b sin kt) over a period
+        a, b = interp.a[abs(k), :2], interp.b[abs(k), :2] * np.sign(k)
+        mean[0] = 0.5 * (a[0] + b[1]) if k > 0 else 0.5 * (a[0] - b[1])
+        mean[1] = 0.5 * (a[1] - b[0]) if k > 0 else 0.5 * (a[1] + b[0])
+    return mean
+
+
+def swim(gait: Gait, model: str = "sbt", resolution: Resolution | None = None,
+         modes: int | None = None, progress: Callable[[], None] | None = None) -> SwimResult:
+    """Mean swimming of a gait: sample the c = 0 period, integrate the lab screw, average."""
+    start = time.perf_counter()
+    solver = make_solver(gait, model, resolution, modes)
+    res = solver.resolution
+    signals = sample_period(solver, res.time_samples, progress)
+    screw = period_screw(signals.twist)
+    U_mean = screw_mean_velocity(screw.rotation, screw.x, PERIOD)
+    U_tilde = float(np.linalg.norm(U_mean))
+    P = float(np.mean(signals.power))
+    # a gait that does no work (e.g. a rigidly rotating regular helix) does not swim: η = 0
+    eta = solver.xi_par * solver.length0 * U_tilde**2 / P if P > 0 else 0.0
+    return SwimResult(gait, model, U_mean, U_tilde, float(U_mean[2]),
+                      body_mean_velocity(gait, signals), eta, P, solver.length0,
+                      solver.epsilon, solver.c0, res, signals, screw,
+                      time.perf_counter() - start)
+
+
+def integrate(solver: FilamentSolver, t_end: float, steps: int,
+              pose: Pose | None = None) -> tuple[np.ndarray, list[Pose], np.ndarray]:
+    """General time integrator: Magnus steps with a direct solve at both Gauss points of every
+    step (any c; the body frame need not be periodic). Returns times, poses and the body twists
+    at the stage points."""
+    pose = Pose.identity() if pose is None else pose
+    dt = t_end / steps
+    twists: list[np.ndarray] = []
+
+    def twist(t: float) -> np.ndarray:
+        sol = solver.solve(t)
+        xi = np.concatenate([sol.U, sol.Omega])
+        twists.append(xi)
+        return xi
+
+    times, poses = [0.0], [pose]
+    for i in range(steps):
+        pose = magnus_step(pose, twist, i * dt, dt)
+        times.append((i + 1) * dt)
+        poses.append(pose)
+    return np.array(times), poses, np.array(twists)
+
+
+@dataclass(frozen=True)
+class SwimmerState:
+    """Real-time state: simulation time (dimensionless) and the lab pose of the body frame."""
+
+    t: float
+    pose: Pose
+
+
+class Swimmer:
+    """Fixed-cost stepper of a gait from its precomputed c = 0 period.
+
+    ``twist(t)`` is ``(R_z(-Kct) U_0(t), R_z(-Kct) Ω_0(t) + Kc ẑ)`` from the interpolated
+    samples; :meth:`step` is one Magnus step (two interpolant evaluations, no solve).
+    """
+
+    def __init__(self, gait: Gait, signals: BodySignals) -> None:
+        self.gait = gait
+        self._twist0 = signals.twist
+        self._kc = gait.K * gait.c
+
+    def twist(self, t: float) -> np.ndarray:
+        """Body twist (U, Ω) of the gait at time t."""
+        xi = self._twist0(t)
+        if self._kc == 0.0:
+            return xi
+        rot = rotation_z(-self._kc * t)
+        return np.concatenate([rot @ xi[:3], rot @ xi[3:] + np.array([0.0, 0.0, self._kc])])
+
+    def shape_rotation(self, t: float) -> np.ndarray:
+        """``R_z(-Kct)``: the body-frame shape at t is the c = 0 shape rotated by this."""
+        return rotation_z(-self._kc * t)
+
+    def step(self, state: SwimmerState, dt: float) -> SwimmerState:
+        """Advance by dt (one fourth-order Magnus step)."""
+        return SwimmerState(state.t + dt, magnus_step(state.pose, self.twist, state.t, dt))

@@ -1,0 +1,52 @@
+"""The one place that converts between the dimensionless core and SI units (REP-103).
+
+Lengths are scaled by ``1/k_m``, velocities by ``c_m`` and time by ``1/(c_m k_m)`` (model.md §1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["MICRO", "Scales"]
+
+#: One micrometre (or one µm/s) in SI.
+MICRO = 1e-6
+
+
+@dataclass(frozen=True)
+class Scales:
+    """Physical scales of a run: ``length`` in m (``1/k_m``) and ``time`` in s
+    (``1/(c_m k_m)``); the velocity scale is ``length/time = c_m``."""
+
+    length: float
+    time: float
+
+    @classmethod
+    def from_wave(cls, k_m: float, c_m: float) -> Scales:
+        """Scales from the minor wavenumber k_m (1/m) and wave speed c_m (m/s)."""
+        return cls(1.0 / k_m, 1.0 / (c_m * k_m))
+
+    @property
+    def velocity(self) -> float:
+        """Velocity scale c_m in m/s."""
+        return self.length / self.time
+
+    def to_si_length(self, x):
+        """Dimensionless length → metres."""
+        return x * self.length
+
+    def to_si_time(self, t):
+        """Dimensionless time → seconds."""
+        return t * self.time
+
+    def to_si_velocity(self, u):
+        """Dimensionless velocity → m/s."""
+        return u * self.velocity
+
+    def to_si_rate(self, w):
+        """Dimensionless angular velocity (or frequency) → rad/s."""
+        return w / self.time
+
+    def to_model_time(self, t_si):
+        """Seconds → dimensionless time."""
+        return t_si / self.time

@@ -1,0 +1,101 @@
+"""The ``superhelix`` command line, run as a user runs it (a subprocess)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SIMULATE_KEYS = {"U_mean", "U_tilde", "Uz_mean", "Ub_mean", "eta", "L", "eps", "c0", "modes",
+                 "model", "chirality", "species", "gait"}
+
+
+def run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "superhelix_ros", *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_simulate_json_is_one_object_with_the_documented_keys():
+    out = run("simulate", "--species", "culicoides_melleus", "--chirality", "opposite", "--json")
+    assert out.returncode == 0, out.stderr
+    record = json.loads(out.stdout)
+    assert SIMULATE_KEYS <= set(record)
+    assert record["U_tilde"] == pytest.approx(0.1501, rel=0.01)
+    assert record["eta"] == pytest.approx(0.01488, rel=0.02)  # a fraction, not percent
+    assert record["U_tilde"] == pytest.approx(np.linalg.norm(record["U_mean"]))
+    assert record["Uz_mean"] == record["U_mean"][2]
+    assert set(record["gait"]) == {"R", "K", "r", "c", "N", "a"}
+    assert record["gait"]["K"] == pytest.approx(0.16 / (1 + 0.97239 * 0.16), rel=1e-4)
+
+
+def test_simulate_text_reports_the_wavelength_conversion_and_direction():
+    out = run("simulate", "--species", "culicoides_melleus", "--chirality", "same", "--model",
+              "rft")
+    assert out.returncode == 0, out.stderr
+    assert "2-D -> 3-D minor wavelength applied" in out.stdout
+    assert "against the wave" in out.stdout and "model rft" in out.stdout
+
+
+def test_command_line_gait_overrides_the_preset_without_correction():
+    out = run("simulate", "--species", "culicoides_melleus", "--chirality", "opposite", "--R",
+              "2.0", "--modes", "90", "--json")
+    record = json.loads(out.stdout)
+    assert record["gait"]["R"] == 2.0 and record["modes"] == 90
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["simulate", "--R", "-1", "--K", "0.2", "--r", "0.3", "--N", "3", "--a", "0.2"],
+         "R = -1 is out of range"),
+        (["simulate", "--R", "nan", "--K", "0.2", "--r", "0.3", "--N", "3", "--a", "0.2"],
+         "R = nan is not a finite number"),
+        (["simulate", "--R", "1", "--K", "0.2", "--r", "0.3", "--N", "0", "--a", "0.2"],
+         "N = 0 is out of range"),
+        (["simulate", "--R", "1", "--K", "0.2", "--r", "0.3", "--N", "3", "--a", "9"],
+         "eps"),
+        (["simulate", "--species", "homo_sapiens", "--chirality", "same"], "not known"),
+        (["simulate", "--species", "lygaeus", "--chirality", "same", "--modes", "500"],
+         "definiteness limit"),
+        (["resistance", "--turns", "3", "--pitch-angle", "30", "--eps", "0.5"], "eps = 0.5"),
+    ],
+)
+def test_bad_input_exits_2_with_one_clear_line_and_no_traceback(args, words):
+    out = run(*args)
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr
+    assert words in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_resistance_json_gives_a_symmetric_positive_definite_matrix():
+    out = run("resistance", "--turns", "2", "--pitch-angle", "40", "--eps", "0.01", "--json")
+    assert out.returncode == 0, out.stderr
+    R = np.array(json.loads(out.stdout)["R"])
+    assert R.shape == (6, 6)
+    assert np.abs(R - R.T).max() < 2e-3 * np.abs(R).max()
+    assert np.linalg.eigvalsh((R + R.T) / 2).min() > 0
+
+
+@pytest.mark.slow
+def test_table_lists_all_species_with_progress_on_stderr():
+    out = run("table", "--json", timeout=600)
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)["rows"]
+    assert len(rows) == 16
+    assert {r["chirality"] for r in rows} == {"same", "opposite"}
+    assert "100.0%" in out.stderr
+    culi = [r for r in rows if r["species"] == "culicoides_melleus"]
+    assert all(abs(r["published"]["dU"]) < 0.08 for r in culi)
+
+
+def test_console_script_is_installed_beside_the_interpreter():
+    script = Path(sys.executable).with_name("superhelix")
+    if not script.exists():
+        pytest.skip("package not pip-installed in this interpreter's environment")
+    out = subprocess.run([str(script), "--help"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and "simulate" in out.stdout

@@ -1,0 +1,155 @@
+"""SBT and RFT operators: prolate spheroid (model.md §5.1), convergence, definiteness,
+rigid-body resistance."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from superhelix_ros.model import (
+    Resolution,
+    ResolutionError,
+    RftSolver,
+    SbtSolver,
+    StraightRod,
+    definiteness_limit,
+    helix_resistance,
+)
+from superhelix_ros.model.quadrature import Discretisation, legendre_table, log_eigenvalues
+
+
+def spheroid_drag(length: float, eps: float) -> tuple[float, float]:
+    """Exact Stokes drag (axial, transverse) of a prolate spheroid, semi-axes L/2 and εL."""
+    a, b = length / 2, eps * length
+    e = math.sqrt(1 - (b / a) ** 2)
+    lg = math.log((1 + e) / (1 - e))
+    axial = 16 * math.pi * a * e**3 / ((1 + e**2) * lg - 2 * e)
+    transverse = 32 * math.pi * a * e**3 / ((3 * e**2 - 1) * lg + 2 * e)
+    return axial, transverse
+
+
+def test_log_eigenvalues_are_the_legendre_finite_part_eigenvalues():
+    # ∫ (P_n(y) - P_n(x)) / |y - x| dy = -L_n P_n(x), checked by brute-force quadrature
+    x = 0.3
+    y, w = np.polynomial.legendre.leggauss(400)
+    ln = log_eigenvalues(8)
+    for n in range(8):
+        total = 0.0
+        for lo, hi in ((-1.0, x), (x, 1.0)):
+            yy = lo + (hi - lo) * (y + 1) / 2
+            pn = legendre_table(yy, n + 1)[:, n]
+            px = legendre_table(np.array([x]), n + 1)[0, n]
+            total += (hi - lo) / 2 * np.sum(w * (pn - px) / np.abs(yy - x))
+        assert total == pytest.approx(-ln[n] * legendre_table(np.array([x]), n + 1)[0, n],
+                                      abs=1e-9)
+
+
+def test_straight_rod_drag_is_the_sbt_closed_form_and_force_is_uniform():
+    L, eps = 10.0, 1e-3
+    solver = SbtSolver(StraightRod(L, eps * L), Resolution(modes=12, panels=6))
+    R = solver.resistance()
+    c0 = solver.c0
+    assert R[2, 2] == pytest.approx(4 * math.pi * L / c0, rel=1e-12)
+    assert R[0, 0] == pytest.approx(8 * math.pi * L / (2 + c0), rel=1e-12)
+    assert R[1, 1] == pytest.approx(R[0, 0], rel=1e-12)
+    # force density of a translating rod: uniform, opposite to the motion
+    snap = solver.snapshot(0.0)
+    op = solver.force_operator(snap)
+    v = np.zeros((snap.X.shape[0], 3, 2))
+    v[:, 2, 0] = 1.0
+    v[:, 0, 1] = 1.0
+    f = op(v)
+    assert np.allclose(f[:, 2, 0], -4 * math.pi / c0, rtol=1e-12)
+    assert np.allclose(f[:, 0, 1], -8 * math.pi / (2 + c0), rtol=1e-12)
+    assert np.abs(f[:, :2, 0]).max() < 1e-12
+
+
+def test_spheroid_drag_converges_to_exact_at_order_eps_squared():
+    L = 1.0
+    errors = []
+    for eps in (0.02, 0.01, 0.005, 0.0025):
+        R = SbtSolver(StraightRod(L, eps * L), Resolution(modes=8, panels=6)).resistance()
+        axial, transverse = spheroid_drag(L, eps)
+        errors.append((abs(R[2, 2] / axial - 1), abs(R[0, 0] / transverse - 1)))
+    errors = np.array(errors)
+    assert errors[-1].max() < 1e-4
+    ratios = errors[:-1] / errors[1:]  # halving ε divides an O(ε²) error by about 4
+    assert np.all(ratios > 3.5) and np.all(ratios < 5.0)  # (a log factor on the transverse one)
+    assert np.all(errors / np.array([0.02, 0.01, 0.005, 0.0025])[:, None] ** 2 < 5.0)
+
+
+def test_rft_drag_coefficients_are_the_local_part_of_sbt():
+    L = 10.0
+    R = RftSolver(StraightRod(L, 0.01 * L), Resolution(modes=4, panels=6)).resistance()
+    c0 = -math.log(1e-4 * math.e)
+    assert R[2, 2] == pytest.approx(4 * math.pi * L / c0, rel=1e-12)
+    assert R[0, 0] == pytest.approx(8 * math.pi * L / (2 + c0), rel=1e-12)
+
+
+def test_definiteness_limit_is_where_the_tangential_eigenvalue_changes_sign():
+    for eps in (1e-2, 2e-3, 4e-4):
+        c0 = -math.log(eps**2 * math.e)
+        m = definiteness_limit(eps)
+        ln = log_eigenvalues(m + 1)
+        assert ln[m - 1] < c0 <= ln[m]
+        assert m == pytest.approx(0.34 / eps, rel=0.05)
+
+
+def test_modes_beyond_definiteness_limit_are_refused_with_the_limit_named(culicoides_same):
+    limit = definiteness_limit(culicoides_same.epsilon)
+    with pytest.raises(ResolutionError) as err:
+        SbtSolver(culicoides_same.superhelix, Resolution(modes=limit + 1, panels=40))
+    assert f"modes = {limit + 1}" in str(err.value) and f"modes <= {limit}" in str(err.value)
+
+
+def test_spectral_convergence_in_modes_for_culicoides(culicoides_same):
+    """Error in (U, Ω) falls geometrically with M (reference at the definiteness limit)."""
+    shape = culicoides_same.superhelix
+    limit = definiteness_limit(culicoides_same.epsilon)
+
+    def solve(m):
+        res = Resolution(modes=m, panels=max(26, int(2.5 * m / 12) + 1))
+        sol = SbtSolver(shape, res).solve(0.4)
+        return np.concatenate([sol.U, sol.Omega])
+
+    ref = solve(limit)
+    ms = [30, 50, 70, 90, 110]
+    err = [np.linalg.norm(solve(m) - ref) / np.linalg.norm(ref) for m in ms]
+    assert err[-1] < 1e-3 * err[0]
+    slope = np.polyfit(ms, np.log(err), 1)[0]
+    assert slope < -0.05  # geometric: at least a factor e every 20 modes
+    assert err[1] < err[0] and err[3] < err[1]
+
+
+def test_quadrature_is_converged_at_the_default_panels(culicoides_same):
+    shape = culicoides_same.superhelix
+    a = SbtSolver(shape, Resolution(modes=99, panels=21)).solve(1.0)
+    b = SbtSolver(shape, Resolution(modes=99, panels=42)).solve(1.0)
+    assert np.allclose(a.U, b.U, rtol=0, atol=1e-8)
+    assert np.allclose(a.Omega, b.Omega, rtol=0, atol=1e-8)
+
+
+def test_graded_panels_reach_the_requested_end_width():
+    d = Discretisation.build(100.0, 10, 12, 0.05)
+    widths = np.diff(d.breaks)
+    assert widths[0] <= 0.05 and widths[-1] <= 0.05 and widths.max() == pytest.approx(10.0)
+    assert d.weights.sum() == pytest.approx(100.0)
+
+
+@pytest.mark.parametrize("model", ["sbt", "rft"])
+def test_helix_resistance_is_symmetric_positive_definite(model):
+    R, _ = helix_resistance(3, 30.0, 0.005, model)
+    asym = np.abs(R - R.T).max() / np.abs(R).max()
+    assert asym < 2e-3
+    assert np.linalg.eigvalsh((R + R.T) / 2).min() > 0
+    # axisymmetric-on-average structure: translation along the axis couples to axial rotation
+    assert abs(R[2, 5]) > 1e-3 * abs(R[2, 2])
+
+
+def test_helix_resistance_rejects_bad_geometry():
+    from superhelix_ros.model import GaitError
+
+    with pytest.raises(GaitError, match="pitch angle = 95"):
+        helix_resistance(3, 95.0, 0.005)
