@@ -29,7 +29,7 @@ NODES_PER_MODE = 2.5
 PANEL_ORDER = 12
 MIN_PANELS = 6
 #: End grading: the smallest end panel is ``GRADING · L'/M²`` wide.
-GRADING = 16.0
+GRADING = 64.0
 #: Time samples per period for c = 0 (the body-frame signals are smooth and 2π-periodic).
 TIME_SAMPLES = 4
 #: A default resolution capped by the definiteness limit below this fraction of the modes the

@@ -27,7 +27,6 @@ class SbtSolver(FilamentSolver):
     """Non-local SBT solver; see :class:`FilamentSolver` for the interface."""
 
     model = "sbt"
-    interpolate_local = True
 
     def __init__(self, curve, resolution) -> None:
         super().__init__(curve, resolution)
@@ -35,7 +34,11 @@ class SbtSolver(FilamentSolver):
 
     def galerkin_matrix(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
         """The 3M × 3M matrix of ``Λ + K`` in the Legendre basis (rows (m, a), columns (n, b)),
-        and the Legendre table ``P[i, n] = P_n(2 s_i / L - 1)`` at the nodes."""
+        and the Legendre table ``P[i, n] = P_n(2 s_i / L - 1)`` at the nodes.
+
+        Every 3×3 block is symmetric in (a, b), so it is assembled as a δ part and the six
+        components of ``_PAIRS``: ``A = δ_ab D + Σ_pairs S_pair``.
+        """
         d = self.disc
         M = self.resolution.modes
         q = d.size
@@ -44,7 +47,11 @@ class SbtSolver(FilamentSolver):
         # far field on the shared nodes (pairs in different panels): the δ kernel
         # 1/|R| - 1/|Δs| and the six kernels R_a R_b/|R|³ - t_a t_b/|Δs| (t at the row node)
         H = np.empty((7, q, M))
-        A9 = np.zeros((M, 9, M))  # [m, (a, b), n]
+        # row-local 6-component densities B[i, pair, n], contracted with Pw once at the end:
+        # the own-panel remainder kernel and the local term (c0 - 2 - L_n) t_a t_b P_n
+        B = np.empty((q, 6, M))
+        tt = np.stack([snap.tangent[:, a] * snap.tangent[:, b] for a, b in _PAIRS], axis=1)
+        Z = (self.c0 - 2.0 - self._Ln)[None, :] * P
         block = max(1, _BLOCK_ELEMENTS // (7 * q))
         for lo in range(0, q, block):
             rows = slice(lo, min(q, lo + block))
@@ -55,31 +62,30 @@ class SbtSolver(FilamentSolver):
             ds = np.abs(snap.s[None, :] - snap.s[rows, None])
             invs = np.where(mask, 1.0 / np.where(mask, ds, 1.0), 0.0)
             inv3 = inv**3
-            t = snap.tangent[rows]
             kern = np.empty((7,) + inv.shape)
             np.subtract(inv, invs, out=kern[0])
             for k, (a, b) in enumerate(_PAIRS, start=1):
                 np.multiply(comp[a] * inv3, comp[b], out=kern[k])
-                kern[k] -= (t[:, a] * t[:, b])[:, None] * invs
+                kern[k] -= tt[rows, k - 1, None] * invs
             H[:, rows] = (kern.reshape(-1, q) @ Pw).reshape(7, -1, M)
-            A9 += self._local_block(snap, rows, P, Pw)
+            B[rows] = self._local_block(snap, rows, P)
+            B[rows] += tt[rows, :, None] * Z[rows, None, :]
         far = Pw.T[None] @ H
-        T = (snap.tangent[:, :, None] * snap.tangent[:, None, :]).reshape(q, 1, 9)
-        Z = (self.c0 - 2.0 - self._Ln)[None, :] * P
-        A9 += ((Pw[:, :, None] * T).reshape(q, 9 * M).T @ Z).reshape(M, 9, M)
-        diag = far[0] + Pw.T @ ((self.c0 + 2.0 - self._Ln)[None, :] * P)
+        S = (Pw.T @ B.reshape(q, 6 * M)).reshape(M, 6, M)
+        delta = far[0] + Pw.T @ ((self.c0 + 2.0 - self._Ln)[None, :] * P)
+        A = np.zeros((M, 3, M, 3))
         for a in range(3):
-            A9[:, 4 * a] += diag
-        for k, (a, b) in enumerate(_PAIRS, start=1):
-            A9[:, 3 * a + b] += far[k]
+            A[:, a, :, a] += delta
+        for k, (a, b) in enumerate(_PAIRS):
+            block_ab = far[k + 1] + S[:, k]
+            A[:, a, :, b] += block_ab
             if a != b:
-                A9[:, 3 * b + a] += far[k]
-        A = A9.reshape(M, 3, 3, M).transpose(0, 1, 3, 2)
+                A[:, b, :, a] += block_ab
         return A.reshape(3 * M, 3 * M), P
 
-    def _local_block(self, snap: Snapshot, rows: slice, P: np.ndarray,
-                     Pw: np.ndarray) -> np.ndarray:
-        """Own-panel part of the remainder kernel on the split rules, as ``[m, (a, b), n]``."""
+    def _local_block(self, snap: Snapshot, rows: slice, P: np.ndarray) -> np.ndarray:
+        """Own-panel part of the remainder kernel on the split rules, as ``B[i, pair, n]`` =
+        ``∫_{own panel} G_pair(s_i, s~) P_n(s~) ds~`` (f interpolated from the panel's nodes)."""
         d = self.disc
         M = self.resolution.modes
         sp = d.split_nodes[rows]
@@ -90,24 +96,18 @@ class SbtSolver(FilamentSolver):
         w_l = d.split_weights[rows] * speed_l
         Rv = Xl - snap.X[rows, None, :]
         dist = np.linalg.norm(Rv, axis=-1)
-        Rh = Rv / dist[..., None]
         ds = np.abs(s_l - snap.s[rows, None])
         t = snap.tangent[rows]
-        eye = np.eye(3)
-        G = (eye + Rh[..., :, None] * Rh[..., None, :]) / dist[..., None, None] - (
-            eye + t[:, None, :, None] * t[:, None, None, :]
-        ) / ds[..., None, None]
-        Gw = (G * w_l[..., None, None]).reshape(nb, nk, 9).transpose(0, 2, 1)
-        if self.interpolate_local:
-            # f on the split nodes from its values on the panel's own nodes (degree p-1)
-            W = Gw @ d.split_interpolation(rows)  # (i, (a, b), j)
-            p = d.order
-            Pp = P.reshape(-1, p, M)[d.panel[rows]]
-            B = W @ Pp
-        else:
-            Pl = legendre_table(2.0 * s_l / snap.L - 1.0, M)
-            B = Gw @ Pl  # (i, (a, b), n)
-        return (Pw[rows].T @ B.reshape(nb, 9 * M)).reshape(M, 9, M)
+        Gw = np.empty((nb, 6, nk))
+        for k, (a, b) in enumerate(_PAIRS):
+            g = Rv[..., a] * Rv[..., b] / dist**3 - (t[:, a] * t[:, b])[:, None] / ds
+            if a == b:
+                g += 1.0 / dist - 1.0 / ds
+            Gw[:, k] = g * w_l
+        # f on the split nodes from its values on the panel's own nodes (degree p - 1)
+        W = Gw @ d.split_interpolation(rows)  # (i, pair, j)
+        Pp = P.reshape(-1, d.order, M)[d.panel[rows]]
+        return W @ Pp
 
     def force_operator(self, snap: Snapshot):
         """``v ↦ f``: project v on the test functions, solve the Galerkin system, evaluate f."""
