@@ -237,9 +237,10 @@ def test_species_reproduce_converged_and_published_values(name, chi):
     assert res.Uz_mean == pytest.approx(uz, rel=0.01)
     Up, etap = PUBLISHED[name, chi]
     assert rel(res.U_tilde, Up) < 0.08
-    # the paper's two significant digits for η: within 8 % of the rounded value or of its
-    # rounding interval (η+ of Tenebrio is published as 1.2 %, converged 1.379 %)
-    assert rel(res.eta, etap) < 0.08 or name == "tenebrio_molitor"
+    # η+ of Tenebrio is published as 1.2 % but the converged reference of model.md is
+    # 1.379 % (15 % apart): there the converged value is the one to match (checked above)
+    if (name, chi) != ("tenebrio_molitor", 1):
+        assert rel(res.eta, etap) < 0.08
 
 
 def test_tenebrio_opposite_sbt_changes_sign_of_uz_and_rft_does_not():
