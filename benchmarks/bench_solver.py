@@ -17,6 +17,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the CLI does (see READM
 import argparse  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+from functools import partial  # noqa: E402
 
 from superhelix_ros.cli import table_rows  # noqa: E402
 from superhelix_ros.model import make_solver, preset, swim  # noqa: E402
@@ -46,9 +47,9 @@ def main() -> None:
             sbt = make_solver(gait, "sbt")
             rft = make_solver(gait, "rft")
             sbt.solve(0.0)
-            s = best_and_median(lambda: sbt.solve(0.3), args.repeat)
-            r = best_and_median(lambda: rft.solve(0.3), args.repeat)
-            p = best_and_median(lambda: swim(gait), args.repeat)
+            s = best_and_median(partial(sbt.solve, 0.3), args.repeat)
+            r = best_and_median(partial(rft.solve, 0.3), args.repeat)
+            p = best_and_median(partial(swim, gait), args.repeat)
             print(f"{name + ' ' + chi:28s} {sbt.resolution.modes:5d} {sbt.disc.size:5d} "
                   f"{s[0] * 1e3:7.1f}/{s[1] * 1e3:6.1f} ms {r[0] * 1e3:7.2f}/{r[1] * 1e3:6.2f} ms "
                   f"{p[0]:7.3f}/{p[1]:6.3f} s")

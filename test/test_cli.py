@@ -77,7 +77,7 @@ def test_resistance_json_gives_a_symmetric_positive_definite_matrix():
     assert out.returncode == 0, out.stderr
     R = np.array(json.loads(out.stdout)["R"])
     assert R.shape == (6, 6)
-    assert np.abs(R - R.T).max() < 2e-3 * np.abs(R).max()
+    assert np.abs(R - R.T).max() < 1e-10 * np.abs(R).max()
     assert np.linalg.eigvalsh((R + R.T) / 2).min() > 0
 
 

@@ -142,7 +142,7 @@ def test_graded_panels_reach_the_requested_end_width():
 def test_helix_resistance_is_symmetric_positive_definite(model):
     R, _ = helix_resistance(3, 30.0, 0.005, model)
     asym = np.abs(R - R.T).max() / np.abs(R).max()
-    assert asym < 2e-3
+    assert asym < 1e-10  # symmetric to round-off (measured ~1e-16)
     assert np.linalg.eigvalsh((R + R.T) / 2).min() > 0
     # axisymmetric-on-average structure: translation along the axis couples to axial rotation
     assert abs(R[2, 5]) > 1e-3 * abs(R[2, 2])

@@ -257,3 +257,18 @@ def test_culicoides_rft_close_to_sbt_for_opposite_and_about_double_for_same():
              / swim(preset("culicoides_melleus", chi)).U_tilde for chi in (1, -1)}
     assert abs(ratio[-1] - 1) < 0.15
     assert 1.6 < ratio[1] < 2.6
+
+
+def test_exact_screw_limit_versus_slow_finite_time_average_for_megaselia():
+    """model.md §4: for Megaselia (same chirality) |x(t)|/t after 10 periods overestimates the
+    speed by tens of percent; the repeated screw converges to the exact limit we report."""
+    res = swim(preset("megaselia_scalaris", "same"))
+    rot, dx = res.screw.rotation, res.screw.x
+    x, q = np.zeros(3), np.eye(3)
+    averages = {}
+    for n in range(1, 200001):
+        x, q = x + q @ dx, q @ rot
+        if n in (10, 200000):
+            averages[n] = np.linalg.norm(x) / (n * PERIOD)
+    assert averages[10] > 1.3 * res.U_tilde
+    assert rel(averages[200000], res.U_tilde) < 0.01
