@@ -1,0 +1,20 @@
+"""Simulation time ↔ ``builtin_interfaces/Time`` (nanosecond-exact split into sec, nanosec)."""
+
+from __future__ import annotations
+
+from builtin_interfaces.msg import Time
+
+__all__ = ["to_time", "from_time"]
+
+
+def to_time(seconds: float) -> Time:
+    """SI seconds (≥ 0) → Time, rounding to the nearest nanosecond."""
+    if not seconds >= 0:
+        raise ValueError(f"time = {seconds!r} s is out of range: allowed finite seconds >= 0")
+    ns = int(round(seconds * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def from_time(stamp: Time) -> float:
+    """Time → SI seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9

@@ -1,0 +1,72 @@
+"""Swimmer state (numpy, SI units) ↔ geometry_msgs / nav_msgs messages.
+
+Conventions (REP-103/105): positions in metres in the world frame ``odom``, orientation as a
+unit quaternion; the twist (U, Ω) is in the body frame ``base_link`` (m/s, rad/s). Quaternions
+are ``(w, x, y, z)`` arrays on the numpy side, as in ``superhelix_ros.model.kinematics``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, TwistStamped, Vector3
+from nav_msgs.msg import Odometry, Path
+from std_msgs.msg import Header
+
+from .stamps import to_time
+
+__all__ = ["header", "pose_msg", "pose_stamped", "twist_stamped", "odometry", "path",
+           "pose_arrays"]
+
+
+def header(frame_id: str, t: float) -> Header:
+    """Header stamped with simulation time t (s)."""
+    return Header(stamp=to_time(t), frame_id=frame_id)
+
+
+def pose_msg(x: np.ndarray, q: np.ndarray) -> Pose:
+    """Position (3,) in m and quaternion (w, x, y, z) → geometry_msgs/Pose."""
+    return Pose(position=Point(x=float(x[0]), y=float(x[1]), z=float(x[2])),
+                orientation=Quaternion(w=float(q[0]), x=float(q[1]), y=float(q[2]),
+                                       z=float(q[3])))
+
+
+def pose_stamped(t: float, x: np.ndarray, q: np.ndarray, frame_id: str = "odom") -> PoseStamped:
+    """Body-frame origin and orientation in the world frame."""
+    return PoseStamped(header=header(frame_id, t), pose=pose_msg(x, q))
+
+
+def _twist(u: np.ndarray, w: np.ndarray) -> Twist:
+    return Twist(linear=Vector3(x=float(u[0]), y=float(u[1]), z=float(u[2])),
+                 angular=Vector3(x=float(w[0]), y=float(w[1]), z=float(w[2])))
+
+
+def twist_stamped(t: float, u: np.ndarray, w: np.ndarray,
+                  frame_id: str = "base_link") -> TwistStamped:
+    """Body-frame velocity U (m/s) and angular velocity Ω (rad/s)."""
+    return TwistStamped(header=header(frame_id, t), twist=_twist(u, w))
+
+
+def odometry(t: float, x: np.ndarray, q: np.ndarray, u: np.ndarray, w: np.ndarray,
+             frame_id: str = "odom", child_frame_id: str = "base_link") -> Odometry:
+    """REP-105 odometry: pose in ``frame_id``, twist in ``child_frame_id`` (covariances 0)."""
+    msg = Odometry(header=header(frame_id, t), child_frame_id=child_frame_id)
+    msg.pose.pose = pose_msg(x, q)
+    msg.twist.twist = _twist(u, w)
+    return msg
+
+
+def path(t: float, positions: np.ndarray, frame_id: str = "odom",
+         stamps: np.ndarray | None = None) -> Path:
+    """Trail of past positions (n, 3) as nav_msgs/Path (identity orientations)."""
+    stamps = np.full(len(positions), t) if stamps is None else stamps
+    ident = np.array([1.0, 0.0, 0.0, 0.0])
+    return Path(header=header(frame_id, t),
+                poses=[pose_stamped(float(s), p, ident, frame_id)
+                       for s, p in zip(stamps, positions, strict=True)])
+
+
+def pose_arrays(msg: PoseStamped | Odometry) -> tuple[np.ndarray, np.ndarray]:
+    """Position (3,) and quaternion (w, x, y, z) back from a PoseStamped or Odometry."""
+    pose = msg.pose.pose if isinstance(msg, Odometry) else msg.pose
+    p, o = pose.position, pose.orientation
+    return np.array([p.x, p.y, p.z]), np.array([o.w, o.x, o.y, o.z])
