@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, replace
-from functools import lru_cache
+from functools import cached_property
 from typing import Any
 
 from .errors import GaitError
@@ -107,10 +107,10 @@ class Gait:
         """``L' = 2πN/(αK)``."""
         return self.superhelix.param_length
 
-    @property
+    @cached_property
     def length(self) -> float:
-        """Arc length at t = 0, ``L = L(0)``."""
-        return _length(self.R, self.K, self.r, self.c, self.N, self.a, self.chirality)
+        """Arc length at t = 0, ``L = L(0)`` (computed once per gait)."""
+        return arc_length(self.superhelix, 0.0)
 
     @property
     def epsilon(self) -> float:
@@ -146,7 +146,3 @@ class Gait:
         """Plain dict of all fields (JSON-ready)."""
         return asdict(self)
 
-
-@lru_cache(maxsize=256)
-def _length(R: float, K: float, r: float, c: float, N: float, a: float, chi: int) -> float:
-    return arc_length(Superhelix(R, K, r, c, N, a, chi), 0.0)

@@ -9,7 +9,6 @@ loaded with chirality χ simulates ``K = K_s/f``, ``R = R_s f``, ``a = a_s f`` w
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from .errors import SpeciesError
@@ -121,7 +120,3 @@ def preset(name: str, chirality: int | str, **overrides: float) -> Gait:
         c_m = sp.c_m * MICRO
     return Gait(chirality=chi, k_m=k_m, c_m=c_m, **values)
 
-
-def is_finite_scale(value: float | None) -> bool:
-    """True for a usable physical scale."""
-    return value is not None and math.isfinite(value) and value > 0
