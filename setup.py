@@ -27,12 +27,19 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+        # `ros2 run` looks in lib/<pkg>; pip puts console scripts in bin/ (ros2.md §4)
+        (f"lib/{PACKAGE}", sorted(glob("launchers/*"))),
     ],
     install_requires=["numpy", "scipy"],
     extras_require={
         "ros": ROS_WHEELS,
+        # /diagnostics (diagnostic_msgs is on every ROS 2 distro; on PyPI it is a separate wheel)
+        "diagnostics": ["ros-diagnostic-msgs"],
         "test": ["pytest", "rosbags", "mcap", "ruff"],
     },
     zip_safe=True,
-    entry_points={"console_scripts": ["superhelix = superhelix_ros.cli:main"]},
+    entry_points={"console_scripts": [
+        "superhelix = superhelix_ros.cli:main",
+        "swimmer_node = superhelix_ros.node:main",
+    ]},
 )

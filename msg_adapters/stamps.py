@@ -1,10 +1,12 @@
-"""Simulation time ↔ ``builtin_interfaces/Time`` (nanosecond-exact split into sec, nanosec)."""
+"""Simulation time ↔ ``builtin_interfaces/Time`` (nanosecond-exact split into sec, nanosec),
+and the ``rosgraph_msgs/Clock`` message of simulation time."""
 
 from __future__ import annotations
 
 from builtin_interfaces.msg import Time
+from rosgraph_msgs.msg import Clock
 
-__all__ = ["to_time", "from_time"]
+__all__ = ["to_time", "from_time", "clock"]
 
 
 def to_time(seconds: float) -> Time:
@@ -18,3 +20,8 @@ def to_time(seconds: float) -> Time:
 def from_time(stamp: Time) -> float:
     """Time → SI seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def clock(seconds: float) -> Clock:
+    """``/clock`` message of simulation time (s)."""
+    return Clock(clock=to_time(seconds))

@@ -8,14 +8,24 @@ are ``(w, x, y, z)`` arrays on the numpy side, as in ``superhelix_ros.model.kine
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, TwistStamped, Vector3
+from geometry_msgs.msg import (
+    Point,
+    Pose,
+    PoseStamped,
+    Quaternion,
+    Transform,
+    TransformStamped,
+    Twist,
+    TwistStamped,
+    Vector3,
+)
 from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import Header
 
 from .stamps import to_time
 
 __all__ = ["header", "pose_msg", "pose_stamped", "twist_stamped", "odometry", "path",
-           "pose_arrays"]
+           "pose_arrays", "transform_stamped"]
 
 
 def header(frame_id: str, t: float) -> Header:
@@ -70,3 +80,13 @@ def pose_arrays(msg: PoseStamped | Odometry) -> tuple[np.ndarray, np.ndarray]:
     pose = msg.pose.pose if isinstance(msg, Odometry) else msg.pose
     p, o = pose.position, pose.orientation
     return np.array([p.x, p.y, p.z]), np.array([o.w, o.x, o.y, o.z])
+
+
+def transform_stamped(t: float, x: np.ndarray, q: np.ndarray, frame_id: str = "odom",
+                      child_frame_id: str = "base_link") -> TransformStamped:
+    """The body pose as the ``frame_id → child_frame_id`` transform (for /tf)."""
+    return TransformStamped(
+        header=header(frame_id, t), child_frame_id=child_frame_id,
+        transform=Transform(translation=Vector3(x=float(x[0]), y=float(x[1]), z=float(x[2])),
+                            rotation=Quaternion(w=float(q[0]), x=float(q[1]), y=float(q[2]),
+                                                z=float(q[3]))))

@@ -19,10 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ResolutionError
 from .geometry import Centreline, arc_length
 from .quadrature import Discretisation
-from .resolution import GRADING, Resolution, definiteness_limit
+from .resolution import GRADING, Resolution, check_modes
 
 __all__ = ["Snapshot", "Solution", "FilamentSolver", "rigid_modes"]
 
@@ -100,13 +99,7 @@ class FilamentSolver(ABC):
 
     def _check_resolution(self) -> None:
         """SBT refuses modes beyond the definiteness limit; RFT has no modes to check."""
-        limit = definiteness_limit(self.epsilon)
-        if self.resolution.modes > limit:
-            raise ResolutionError(
-                f"modes = {self.resolution.modes} exceeds the definiteness limit of the SBT "
-                f"operator at eps = {self.epsilon:.3g}: allowed modes <= {limit} "
-                f"(tangential eigenvalue 2(c0 - L_n) changes sign at n = {limit})"
-            )
+        check_modes(self.resolution.modes, self.epsilon)
 
     def snapshot(self, t: float) -> Snapshot:
         """The centreline on the shared nodes at time t."""

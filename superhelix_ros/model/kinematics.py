@@ -108,6 +108,13 @@ def rotation_z(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a × b`` of two 3-vectors (np.cross costs ~10× more for a single pair)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def se3_exp(twist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Exact SE(3) exponential of a body twist ``(u, w)``: returns ``(dx, dq)`` with
     ``dx = V u``, ``V = I + (1 - cos θ)/θ² W + (θ - sin θ)/θ³ W²`` and ``dq = exp(w)``."""
@@ -119,15 +126,15 @@ def se3_exp(twist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     else:
         b = (1 - math.cos(theta)) / theta**2
         c = (theta - math.sin(theta)) / theta**3
-    wu = np.cross(w, u)
-    dx = u + b * wu + c * np.cross(w, wu)
+    wu = _cross(w, u)
+    dx = u + b * wu + c * _cross(w, wu)
     return dx, quat_from_rotvec(w)
 
 
 def twist_bracket(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Lie bracket of se(3) twists ``(u, w)``: ``[a, b] = (w_a × u_b - w_b × u_a, w_a × w_b)``."""
-    return np.concatenate([np.cross(a[3:], b[:3]) - np.cross(b[3:], a[:3]),
-                           np.cross(a[3:], b[3:])])
+    return np.concatenate([_cross(a[3:], b[:3]) - _cross(b[3:], a[:3]),
+                           _cross(a[3:], b[3:])])
 
 
 _G1 = 0.5 - math.sqrt(3) / 6

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 from .errors import ResolutionError
 from .quadrature import log_eigenvalues
 
-__all__ = ["Resolution", "definiteness_limit", "default_resolution"]
+__all__ = ["Resolution", "definiteness_limit", "check_modes", "default_resolution"]
 
 #: Default modes ``M = MODES_BASE + MODES_PER_WAVE · w · (1 + STEEPNESS_GAIN · β)`` for w minor
 #: waves and binormal steepness ``β = r R² K`` (calibrated so that every species preset is
@@ -77,6 +77,17 @@ def definiteness_limit(epsilon: float) -> int:
             break
     ln = log_eigenvalues(n)
     return int((ln < c0).sum())
+
+
+def check_modes(modes: int, epsilon: float) -> None:
+    """Refuse (ResolutionError) an SBT resolution with more modes than the definiteness limit."""
+    limit = definiteness_limit(epsilon)
+    if modes > limit:
+        raise ResolutionError(
+            f"modes = {modes} exceeds the definiteness limit of the SBT operator at "
+            f"eps = {epsilon:.3g}: allowed modes <= {limit} (tangential eigenvalue "
+            f"2(c0 - L_n) changes sign at n = {limit})"
+        )
 
 
 def default_resolution(minor_waves: float, epsilon: float, steepness: float = 0.0,

@@ -90,13 +90,15 @@ class TrigInterpolant:
 
 @dataclass(frozen=True)
 class BodySignals:
-    """c = 0 body-frame samples over one period: times, U, Ω, power, length."""
+    """c = 0 body-frame samples over one period: times, U, Ω, power, length, and the force
+    density ``f`` (samples, Q, 3) on the solver's nodes (fixed parameter values s')."""
 
     t: np.ndarray
     U: np.ndarray
     Omega: np.ndarray
     power: np.ndarray
     L: np.ndarray
+    f: np.ndarray
 
     @property
     def twist(self) -> TrigInterpolant:
@@ -114,7 +116,8 @@ def sample_period(solver: FilamentSolver, samples: int,
         if progress is not None:
             progress()
     return BodySignals(ts, np.array([s.U for s in sols]), np.array([s.Omega for s in sols]),
-                       np.array([s.power for s in sols]), np.array([s.L for s in sols]))
+                       np.array([s.power for s in sols]), np.array([s.L for s in sols]),
+                       np.array([s.f for s in sols]))
 
 
 def period_screw(twist: Callable[[float], np.ndarray], steps: int = LAB_STEPS) -> Pose:
@@ -130,7 +133,8 @@ def period_screw(twist: Callable[[float], np.ndarray], steps: int = LAB_STEPS) -
 class SwimResult:
     """Averages of one gait (model.md §4): ``U_mean`` long-time mean lab velocity,
     ``U_tilde = |U_mean|``, ``Uz_mean`` its z component (lab), ``Ub_mean`` body-frame mean of U,
-    ``eta`` efficiency ``ξ∥ L Ũ² / ⟨P⟩`` (a fraction), with the run's L, ε, c0, resolution."""
+    ``eta`` efficiency ``ξ∥ L Ũ² / ⟨P⟩`` (a fraction), with the run's L, ε, c0, resolution;
+    ``solver`` is the c = 0 solver whose nodes the sampled force densities live on."""
 
     gait: Gait
     model: str
@@ -147,6 +151,7 @@ class SwimResult:
     signals: BodySignals
     screw: Pose
     wall_time: float = field(default=0.0)
+    solver: FilamentSolver | None = field(default=None, repr=False, compare=False)
 
     @property
     def direction(self) -> str:
@@ -189,7 +194,7 @@ def swim(gait: Gait, model: str = "sbt", resolution: Resolution | None = None,
     return SwimResult(gait, model, U_mean, U_tilde, float(U_mean[2]),
                       body_mean_velocity(gait, signals), eta, P, solver.length0,
                       solver.epsilon, solver.c0, res, signals, screw,
-                      time.perf_counter() - start)
+                      time.perf_counter() - start, solver)
 
 
 def integrate(solver: FilamentSolver, t_end: float, steps: int,

@@ -1,6 +1,7 @@
 """The one place that converts between the dimensionless core and SI units (REP-103).
 
-Lengths are scaled by ``1/k_m``, velocities by ``c_m`` and time by ``1/(c_m k_m)`` (model.md §1).
+Lengths are scaled by ``1/k_m``, velocities by ``c_m`` and time by ``1/(c_m k_m)`` (model.md §1);
+force densities (computed with μ = 1) by ``μ c_m``.
 """
 
 from __future__ import annotations
@@ -46,6 +47,10 @@ class Scales:
     def to_si_rate(self, w):
         """Dimensionless angular velocity (or frequency) → rad/s."""
         return w / self.time
+
+    def to_si_force_density(self, f, viscosity: float):
+        """Dimensionless force per length (μ = 1) → N/m: ``μ c_m f`` (viscosity μ in Pa·s)."""
+        return f * (viscosity * self.velocity)
 
     def to_model_time(self, t_si):
         """Seconds → dimensionless time."""

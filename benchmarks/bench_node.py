@@ -1,0 +1,119 @@
+"""Node benchmark (issue 3): achieved pose rate and jitter, cloud rate, CPU use of the node and
+gait-change latency, for Culicoides and Tenebrio at real-time factor 1.
+
+    python benchmarks/bench_node.py [--seconds 10] [--species culicoides_melleus ...]
+
+The node runs as a subprocess (``python -m superhelix_ros.node``) on a private DDS domain; an
+in-process :class:`~superhelix_ros.monitor.TopicMonitor` receives. Targets (2 cores): 200 Hz
+pose and 30 Hz cloud sustained with p99 jitter < 5 ms, < 25 % of one core, a gait change live
+within 2 s for Culicoides. Prints figures; asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(201, 232)))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
+
+from superhelix_ros.monitor import TopicMonitor  # noqa: E402
+from superhelix_ros.node import CLOUD_QOS, STATE_QOS  # noqa: E402
+
+
+def cpu_seconds(pid: int) -> float:
+    """utime + stime of a process from /proc (s)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def diag_value(msg: DiagnosticArray, key: str) -> str:
+    return {kv.key: kv.value for kv in msg.status[0].values}[key]
+
+
+def run(species: str, seconds: float) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "superhelix_ros.node", "--ros-args", "-p", f"species:={species}"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    mon = TopicMonitor({"/swimmer/pose": (PoseStamped, STATE_QOS),
+                        "/swimmer/flagellum": (PointCloud2, CLOUD_QOS),
+                        "/diagnostics": (DiagnosticArray, STATE_QOS)}, context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(mon)
+    threading.Thread(target=ex.spin, daemon=True).start()
+    try:
+        if not mon.wait_for("/swimmer/pose", 50, timeout=60):
+            raise RuntimeError("no poses from the node: " + proc.stderr.read()[-2000:])
+        time.sleep(1.0)
+        start, cpu0 = time.monotonic(), cpu_seconds(proc.pid)
+        time.sleep(seconds)
+        end, cpu1 = time.monotonic(), cpu_seconds(proc.pid)
+        poses = mon.received["/swimmer/pose"]
+        dt = poses.intervals(start)
+        dt = dt[: int(seconds * 200) - 1]
+        jitter = np.abs(dt - 1 / 200)
+        print(f"{species}: pose {poses.rate(start, end):.1f} Hz, inter-arrival p50 "
+              f"{1e3 * np.percentile(dt, 50):.2f} ms p99 {1e3 * np.percentile(dt, 99):.2f} ms, "
+              f"|jitter| p50 {1e3 * np.percentile(jitter, 50):.2f} ms p99 "
+              f"{1e3 * np.percentile(jitter, 99):.2f} ms max {1e3 * jitter.max():.2f} ms; cloud "
+              f"{mon.received['/swimmer/flagellum'].rate(start, end):.1f} Hz; node CPU "
+              f"{100 * (cpu1 - cpu0) / (end - start):.1f} % of one core")
+        client = AsyncParameterClient(mon, "swimmer")
+        client.wait_for_services(10.0)
+        before = mon.latest("/diagnostics")
+        changes0 = int(diag_value(before, "gait_changes")) if before else 0
+        t0 = time.monotonic()
+        future = client.set_parameters([Parameter("chirality", value="same")])
+        while not future.done():
+            time.sleep(0.005)
+        accepted = time.monotonic() - t0
+        while True:
+            msg = mon.latest("/diagnostics")
+            if msg is not None and int(diag_value(msg, "gait_changes")) > changes0:
+                break
+            time.sleep(0.01)
+        print(f"{species}: gait change (chirality -> same) accepted in {1e3 * accepted:.0f} ms,"
+              f" live after {float(diag_value(msg, 'gait_change_latency_s')):.2f} s (solve "
+              f"{float(diag_value(msg, 'solve_time_s')):.2f} s)")
+        t1 = time.monotonic()
+        time.sleep(3.0)
+        dt = poses.intervals(t1)
+        print(f"{species}: after the change pose {poses.rate(t1, time.monotonic()):.1f} Hz, "
+              f"inter-arrival p99 {1e3 * np.percentile(dt, 99):.2f} ms")
+    finally:
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(20)
+        ex.shutdown()
+        rclpy.shutdown(context=ctx)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--species", nargs="+", default=["culicoides_melleus", "tenebrio_molitor"])
+    opts = parser.parse_args()
+    for species in opts.species:
+        run(species, opts.seconds)
+
+
+if __name__ == "__main__":
+    main()

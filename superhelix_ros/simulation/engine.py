@@ -1,0 +1,149 @@
+"""The simulation engine: a prepared gait (the expensive period solve, done once) and the
+fixed-cost, real-time state of one swimmer in SI units (time stepping, pause, reset, gait swap).
+
+No ROS here. The state is kept in SI (REP-103): simulation time in s, lab position in m, the
+orientation as a unit quaternion ``(w, x, y, z)``; the physics runs dimensionless through the
+gait's :class:`~superhelix_ros.model.units.Scales`, so a gait swap with other scales keeps the
+swimmer where it is.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.kinematics import Pose, quat_to_matrix
+from ..model.swimming import PERIOD, Swimmer, SwimmerState, SwimResult, TrigInterpolant, swim
+from ..model.units import Scales
+from .config import SwimmerConfig
+
+__all__ = ["PreparedGait", "prepare", "Flagellum", "Simulation"]
+
+
+@dataclass(frozen=True)
+class Flagellum:
+    """The centreline at one instant in the world frame: points (n, 3) m, arc length s (n,) m,
+    force density (n, 3) N/m exerted by the fluid on the filament."""
+
+    t: float
+    points: np.ndarray
+    s: np.ndarray
+    force: np.ndarray
+
+
+class PreparedGait:
+    """A gait ready to run: its :class:`SwimResult` (mean velocity, efficiency, body signals),
+    the fixed-cost :class:`Swimmer`, and interpolants of the force density on the nodes."""
+
+    def __init__(self, config: SwimmerConfig, result: SwimResult) -> None:
+        self.config = config
+        self.result = result
+        self.scales: Scales = config.scales
+        self.swimmer = Swimmer(config.gait, result.signals)
+        self.solver = result.solver
+        n = result.signals.f.shape[1]
+        self._force = TrigInterpolant(result.signals.f.reshape(len(result.signals.t), n * 3))
+        self.prepare_time = result.wall_time
+
+    @property
+    def gait(self):
+        """The running gait."""
+        return self.config.gait
+
+    @property
+    def period_si(self) -> float:
+        """Beat period ``2π`` time units, in s."""
+        return float(self.scales.to_si_time(PERIOD))
+
+    @property
+    def mean_velocity_si(self) -> np.ndarray:
+        """Long-time mean lab velocity (m/s) from the initial orientation."""
+        return self.scales.to_si_velocity(self.result.U_mean)
+
+    def body_twist_si(self, t_si: float) -> tuple[np.ndarray, np.ndarray]:
+        """Body-frame U (m/s) and Ω (rad/s) at simulation time t (s)."""
+        xi = self.swimmer.twist(float(self.scales.to_model_time(t_si)))
+        return self.scales.to_si_velocity(xi[:3]), self.scales.to_si_rate(xi[3:])
+
+    def body_flagellum(self, t_si: float, stride: int = 1,
+                       viscosity: float = 1e-3) -> tuple[np.ndarray, ...]:
+        """Body-frame nodes X (m), arc length s (m) and force density f (N/m) at time t (s):
+        the c = 0 shape and force at t rotated by ``R_z(-Kct)`` (model.md §2)."""
+        t = float(self.scales.to_model_time(t_si))
+        snap = self.solver.snapshot(t)
+        rot = self.swimmer.shape_rotation(t)
+        f = self._force(t).reshape(-1, 3)
+        X = snap.X[::stride] @ rot.T
+        f = f[::stride] @ rot.T
+        return (self.scales.to_si_length(X), self.scales.to_si_length(snap.s[::stride]),
+                self.scales.to_si_force_density(f, viscosity))
+
+
+def prepare(config: SwimmerConfig) -> PreparedGait:
+    """Solve the gait's period (the expensive part: ``time_samples`` solves) and wrap it."""
+    start = time.perf_counter()
+    result = swim(config.gait, config.model, config.resolution)
+    prepared = PreparedGait(config, result)
+    prepared.prepare_time = time.perf_counter() - start
+    return prepared
+
+
+class Simulation:
+    """One swimmer in real time: SI time ``t``, lab pose, fixed sub-steps, pause, reset, swap.
+
+    :meth:`advance` moves the state by ``dt`` seconds in ``ceil(dt / h)`` equal Magnus steps,
+    ``h = period / steps_per_period``; every call lands exactly on ``t + dt``. The period
+    screw is resolved to ~1e-9 relative with 16 steps per period (the body twist has only a few
+    harmonics), hence that default.
+    """
+
+    def __init__(self, prepared: PreparedGait, steps_per_period: int = 16) -> None:
+        self.prepared = prepared
+        self.steps_per_period = steps_per_period
+        self.t = 0.0
+        self.x = np.zeros(3)
+        self.q = np.array([1.0, 0.0, 0.0, 0.0])
+        self.steps = 0
+
+    def advance(self, dt: float) -> None:
+        """Advance the state by dt seconds of simulation time (dt ≥ 0)."""
+        if dt <= 0:
+            return
+        prep = self.prepared
+        scales = prep.scales
+        h_max = PERIOD / self.steps_per_period
+        dt_model = float(scales.to_model_time(dt))
+        n = max(1, math.ceil(dt_model / h_max - 1e-9))
+        h = dt_model / n
+        state = SwimmerState(float(scales.to_model_time(self.t)),
+                             Pose(self.x / scales.length, self.q))
+        for _ in range(n):
+            state = prep.swimmer.step(state, h)
+        self.t += dt
+        self.x = state.pose.x * scales.length
+        self.q = state.pose.q
+        self.steps += n
+
+    def reset(self) -> None:
+        """Back to t = 0 at the lab origin, axes aligned (the gait is kept)."""
+        self.t = 0.0
+        self.x = np.zeros(3)
+        self.q = np.array([1.0, 0.0, 0.0, 0.0])
+
+    def swap(self, prepared: PreparedGait) -> None:
+        """Run another gait from now on; time, position and orientation are kept."""
+        self.prepared = prepared
+
+    def twist(self) -> tuple[np.ndarray, np.ndarray]:
+        """Body-frame U (m/s), Ω (rad/s) now."""
+        return self.prepared.body_twist_si(self.t)
+
+    def flagellum(self, stride: int = 1, viscosity: float = 1e-3) -> Flagellum:
+        """The centreline now, in the world frame (``x + E X``, force ``E f``); viscosity in
+        Pa·s scales the force density."""
+        X, s, f = self.prepared.body_flagellum(self.t, stride, viscosity)
+        E = quat_to_matrix(self.q)
+        return Flagellum(self.t, X @ E.T + self.x, s, f @ E.T)

@@ -1,0 +1,162 @@
+"""The simulation engine and the parameter set, without a ROS graph."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from superhelix_ros.model import preset
+from superhelix_ros.model.kinematics import quat_to_matrix
+from superhelix_ros.model.swimming import PERIOD
+from superhelix_ros.simulation import ConfigError, Simulation, defaults, prepare, validate
+from superhelix_ros.simulation.config import CUSTOM, PARAMETERS, preset_fields
+
+
+@pytest.fixture(scope="module")
+def culicoides():
+    """Prepared default configuration (Culicoides melleus, opposite chirality, SBT)."""
+    return prepare(validate(defaults()))
+
+
+def test_default_parameters_are_the_culicoides_opposite_preset_with_si_scales():
+    cfg = validate(defaults())
+    gait = preset("culicoides_melleus", "opposite")
+    assert cfg.gait == gait
+    assert not cfg.dimensionless
+    assert cfg.scales.velocity == pytest.approx(80e-6)
+    assert cfg.resolution.time_samples == 8
+
+
+@pytest.mark.parametrize("name, value, words", [
+    ("R", 500.0, ["R = 500", "0 <= R <= 100"]),
+    ("r", -0.1, ["r = -0.1", "0 <= r <= 1"]),
+    ("publish_rate", 0.5, ["publish_rate = 0.5", "1 <= publish_rate <= 1000"]),
+    ("modes", 3.5, ["modes = 3.5", "wrong type", "int"]),
+    ("species", "homo_sapiens", ["species = 'homo_sapiens'", "culicoides_melleus", CUSTOM]),
+    ("chirality", "left", ["chirality = 'left'", "same, opposite"]),
+    ("model", "bem", ["model = 'bem'", "sbt, rft"]),
+])
+def test_out_of_range_parameter_is_rejected_naming_value_and_range(name, value, words):
+    values = defaults() | {name: value}
+    with pytest.raises(ConfigError) as err:
+        validate(values)
+    for word in words:
+        assert word in str(err.value)
+
+
+def test_cross_field_check_rejects_too_thick_filament_with_the_limit():
+    with pytest.raises(ConfigError, match=r"eps = a/L .* allowed eps <= 0.05"):
+        validate(defaults() | {"species": CUSTOM, "N": 0.1, "R": 1.0, "K": 0.2, "a": 1.0})
+
+
+def test_modes_beyond_the_definiteness_limit_are_rejected_with_the_limit():
+    with pytest.raises(ConfigError, match=r"modes = 999 exceeds .* allowed modes <= \d+"):
+        validate(defaults() | {"modes": 999})
+
+
+def test_time_scale_without_a_length_scale_is_rejected():
+    values = defaults() | {"species": "lygaeus", "time_scale": 0.01}
+    values |= preset_fields("lygaeus", "opposite")
+    with pytest.raises(ConfigError, match="time_scale = 0.01 s needs a length scale"):
+        validate(values)
+
+
+def test_species_without_scales_runs_dimensionless_and_explicit_scales_give_si():
+    values = defaults() | {"species": "lygaeus"} | preset_fields("lygaeus", "opposite")
+    assert validate(values).dimensionless
+    cfg = validate(values | {"length_scale": 2e-6, "time_scale": 0.01})
+    assert not cfg.dimensionless
+    assert cfg.scales.length == pytest.approx(2e-6)
+    assert cfg.scales.time == pytest.approx(0.01)
+
+
+def test_every_parameter_default_is_inside_its_range():
+    for spec in PARAMETERS.values():
+        assert spec.check(spec.default) == spec.default
+
+
+def test_advance_lands_exactly_on_the_requested_time_with_fixed_substeps(culicoides):
+    sim = Simulation(culicoides, steps_per_period=16)
+    period = culicoides.period_si
+    sim.advance(period / 3)
+    assert sim.t == period / 3
+    assert sim.steps == math.ceil(16 / 3)
+    sim.advance(0.0)
+    assert sim.steps == math.ceil(16 / 3)
+
+
+def test_simulated_mean_velocity_matches_the_core_long_time_mean(culicoides):
+    # the part of the motion across the screw axis stays bounded: over 200 periods the mean
+    # velocity converges to the core's long-time limit to well under 1 %
+    sim = Simulation(culicoides)
+    period = culicoides.period_si
+    for _ in range(200 * 10):
+        sim.advance(period / 10)
+    u = sim.x / sim.t
+    target = culicoides.mean_velocity_si
+    assert np.linalg.norm(u - target) < 0.01 * np.linalg.norm(target)
+    assert abs(np.linalg.norm(sim.q) - 1.0) < 1e-12
+
+
+def test_step_size_does_not_change_the_trajectory(culicoides):
+    coarse, fine = Simulation(culicoides, 8), Simulation(culicoides, 64)
+    for sim in (coarse, fine):
+        for _ in range(10):
+            sim.advance(culicoides.period_si / 10)
+    assert np.allclose(coarse.x, fine.x, rtol=0, atol=1e-6 * np.linalg.norm(fine.x))
+    assert np.allclose(coarse.q, fine.q, atol=1e-6)
+
+
+def test_reset_returns_to_the_origin_and_swap_keeps_the_pose(culicoides):
+    sim = Simulation(culicoides)
+    sim.advance(0.3)
+    x, q, t = sim.x.copy(), sim.q.copy(), sim.t
+    other = prepare(validate(defaults() | {"model": "rft"}))
+    sim.swap(other)
+    assert sim.t == t and np.array_equal(sim.x, x) and np.array_equal(sim.q, q)
+    assert sim.prepared is other
+    sim.reset()
+    assert sim.t == 0.0 and not sim.x.any() and np.array_equal(sim.q, [1.0, 0, 0, 0])
+
+
+def test_flagellum_is_the_gait_centreline_moved_by_the_pose(culicoides):
+    sim = Simulation(culicoides)
+    sim.advance(0.123)
+    flag = sim.flagellum()
+    scales = culicoides.scales
+    tm = scales.to_model_time(sim.t)
+    X, _, _ = culicoides.gait.superhelix.evaluate(culicoides.solver.disc.nodes, tm)
+    E = quat_to_matrix(sim.q)
+    expected = scales.to_si_length(X) @ E.T + sim.x
+    assert np.allclose(flag.points, expected, rtol=0, atol=1e-12)
+    L = scales.to_si_length(culicoides.solver.snapshot(tm).L)
+    assert np.all(np.diff(flag.s) > 0) and 0 < flag.s[0] < flag.s[-1] < L
+    assert flag.s[-1] == pytest.approx(L, rel=1e-4)
+
+
+def test_flagellum_of_a_gait_with_major_wave_speed_uses_the_moving_shape():
+    cfg = validate(defaults() | {"species": "tenebrio_molitor"}
+                   | preset_fields("tenebrio_molitor", "opposite")
+                   | {"modes": 60, "panels": 20, "time_samples": 8})
+    assert cfg.gait.c != 0
+    prep = prepare(cfg)
+    t = 0.37 * prep.period_si
+    X, _, _ = prep.body_flagellum(t)
+    tm = prep.scales.to_model_time(t)
+    direct, _, _ = cfg.gait.superhelix.evaluate(prep.solver.disc.nodes, tm)
+    assert np.allclose(X, prep.scales.to_si_length(direct), rtol=0, atol=1e-12)
+
+
+def test_interpolated_force_density_matches_a_direct_solve(culicoides):
+    t = 0.41 * PERIOD
+    _, _, f = culicoides.body_flagellum(culicoides.scales.to_si_time(t), viscosity=1.0)
+    direct = culicoides.solver.solve(t).f * culicoides.scales.velocity
+    assert np.abs(f - direct).max() < 1e-3 * np.abs(direct).max()
+
+
+def test_force_density_scales_with_viscosity(culicoides):
+    _, _, f1 = culicoides.body_flagellum(0.01, viscosity=1e-3)
+    _, _, f2 = culicoides.body_flagellum(0.01, viscosity=2e-3)
+    assert np.allclose(f2, 2 * f1)
