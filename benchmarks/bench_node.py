@@ -59,7 +59,8 @@ def run(species: str, seconds: float) -> None:
                         "/diagnostics": (DiagnosticArray, STATE_QOS)}, context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(mon)
-    threading.Thread(target=ex.spin, daemon=True).start()
+    spinner = threading.Thread(target=ex.spin, daemon=True)
+    spinner.start()
     try:
         if not mon.wait_for("/swimmer/pose", 50, timeout=60):
             raise RuntimeError("no poses from the node: " + proc.stderr.read()[-2000:])
@@ -98,11 +99,14 @@ def run(species: str, seconds: float) -> None:
         time.sleep(3.0)
         dt = poses.intervals(t1)
         print(f"{species}: after the change pose {poses.rate(t1, time.monotonic()):.1f} Hz, "
-              f"inter-arrival p99 {1e3 * np.percentile(dt, 99):.2f} ms")
+              f"inter-arrival p99 {1e3 * np.percentile(dt, 99):.2f} ms; node overruns in the "
+              f"whole run {diag_value(mon.latest('/diagnostics'), 'overruns_total')}")
     finally:
         os.killpg(proc.pid, signal.SIGINT)
         proc.wait(20)
         ex.shutdown()
+        spinner.join(5)
+        mon.destroy_node()
         rclpy.shutdown(context=ctx)
 
 

@@ -6,10 +6,11 @@ installed; ``/tf`` when ``tf2_msgs`` is. Services ``~/pause`` (SetBool), ``~/res
 ``~/step`` (Trigger). Every parameter of :data:`superhelix_ros.simulation.config.PARAMETERS` is
 declared with its range and can be changed live through the standard parameter services.
 
-The loop runs on the steady clock: tick k is due at ``anchor + k / publish_rate`` wall time and
-publishes the state at exactly ``t_anchor + k · real_time_factor / publish_rate`` simulation
-time. A late tick catches up in one call and publishes only the newest state; the ticks it
-skipped are counted as overruns. Gait changes are solved in a worker thread and swapped in at a
+The loop runs on the steady clock: tick k is the timer call scheduled at
+``anchor + k / publish_rate`` (read from the timer itself, so a late callback still knows which
+tick it is) and publishes the state at exactly ``t_anchor + k · real_time_factor /
+publish_rate`` simulation time. When the timer had to drop calls (more than a period late), the
+next call publishes only the newest state and the dropped ticks are counted as overruns. Gait changes are solved in a worker thread and swapped in at a
 tick, keeping time, position and orientation.
 """
 
@@ -305,9 +306,17 @@ class SwimmerNode(Node):
                                              clock=self._steady)
         self._anchor()
 
+    def _scheduled(self) -> float:
+        """Steady time (s) at which the timer's latest due call was scheduled: the next call
+        minus one period (exact whatever the callback's own lateness)."""
+        period = 1.0 / self.config.run.publish_rate
+        until = self._tick_timer.time_until_next_call() if self._tick_timer else None
+        return time.monotonic() + (period if until is None else until * 1e-9) - period
+
     def _anchor(self) -> None:
-        """Restart the tick count: tick k is due at now + k/rate, at sim time t + k·dt."""
-        self._anchor_wall = time.monotonic()
+        """Restart the tick count on the timer's phase: the next call is tick 1, at sim time
+        t + dt."""
+        self._anchor_wall = self._scheduled()
         self._anchor_sim = self.sim.t
         self._ticks = 0
 
@@ -323,7 +332,7 @@ class SwimmerNode(Node):
         if self.paused or self._closed:
             return
         rate = self.config.run.publish_rate
-        due = round((time.monotonic() - self._anchor_wall) * rate)
+        due = round((self._scheduled() - self._anchor_wall) * rate)
         if due <= self._ticks:
             return
         skipped = due - self._ticks - 1

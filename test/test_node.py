@@ -294,3 +294,21 @@ def test_subprocess_with_a_bad_parameter_exits_2_with_one_line():
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("swimmer_node: error: "), err
     assert "Traceback" not in err
+
+
+def test_run_settings_change_live_without_a_new_solve(graph):
+    swimmer, mon = start(graph)
+    client = AsyncParameterClient(mon, "swimmer")
+    assert client.wait_for_services(10.0)
+    prepared = swimmer._prepared
+    result = graph.wait(client.set_parameters_atomically(
+        [Parameter("publish_rate", value=50.0), Parameter("real_time_factor", value=2.0)])).result
+    assert result.successful, result.reason
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    time.sleep(2.0)
+    t1 = time.monotonic()
+    assert mon.received["/swimmer/pose"].rate(t0, t1) == pytest.approx(50, rel=0.1)
+    stamps = [stamp(p) for p in mon.received["/swimmer/pose"].since(t0)]
+    assert np.allclose(np.diff(stamps), 2.0 / 50, atol=1e-8)
+    assert swimmer._prepared is prepared and swimmer.gait_changes == 0
