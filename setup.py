@@ -30,16 +30,20 @@ setup(
         # `ros2 run` looks in lib/<pkg>; pip puts console scripts in bin/ (ros2.md §4)
         (f"lib/{PACKAGE}", sorted(glob("launchers/*"))),
     ],
-    install_requires=["numpy", "scipy"],
+    install_requires=["numpy", "scipy", "mcap", "pyyaml"],
     extras_require={
         "ros": ROS_WHEELS,
         # /diagnostics (diagnostic_msgs is on every ROS 2 distro; on PyPI it is a separate wheel)
         "diagnostics": ["ros-diagnostic-msgs"],
-        "test": ["pytest", "rosbags", "mcap", "ruff"],
+        # superhelix analyze --plot, superhelix figures
+        "plot": ["matplotlib"],
+        "test": ["pytest", "rosbags", "ruff", "matplotlib"],
     },
     zip_safe=True,
     entry_points={"console_scripts": [
         "superhelix = superhelix_ros.cli:main",
         "swimmer_node = superhelix_ros.node:main",
+        "bag_recorder = superhelix_ros.recorder:main",
+        "bag_player = superhelix_ros.player:main",
     ]},
 )

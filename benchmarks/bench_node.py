@@ -34,7 +34,7 @@ from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 
 from superhelix_ros.monitor import TopicMonitor  # noqa: E402
-from superhelix_ros.node import CLOUD_QOS, STATE_QOS  # noqa: E402
+from superhelix_ros.qos import CLOUD_QOS, STATE_QOS  # noqa: E402
 
 
 def cpu_seconds(pid: int) -> float:

@@ -1,7 +1,9 @@
-"""The ``superhelix`` command line: ``simulate``, ``table`` and ``resistance``.
+"""The ``superhelix`` command line: ``simulate``, ``table``, ``resistance`` (the physics core),
+``analyze`` and ``bag repair`` (bags), ``replay`` and ``record`` (over a ROS graph).
 
-Bad input (a gait out of range, an unknown species, an unresolvable resolution) is reported as
-one line on stderr with exit status 2, never a traceback.
+Bad input (a gait out of range, an unknown species, an unresolvable resolution, a malformed bag)
+is reported as one line on stderr with exit status 2, never a traceback; warnings (a bag read
+only in part) go to stderr as ``superhelix: warning: …``.
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ from .model.convergence import convergence_report  # noqa: E402
 from .model.gait import parse_chirality  # noqa: E402
 from .model.species import wavelength_factor  # noqa: E402
 from .model.swimming import SwimResult, make_solver  # noqa: E402
+from .simulation.config import GAIT_FIELDS  # noqa: E402
 
-GAIT_FIELDS = ("R", "K", "r", "c", "N", "a")
 CHIRALITY_LABEL = {1: "same", -1: "opposite"}
 
 
@@ -224,6 +226,74 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     return 0
 
 
+def _vector(v: list[float] | None, scale: float, unit: str) -> str:
+    if v is None:
+        return "-"
+    return "(" + ", ".join(f"{x * scale:+.4g}" for x in v) + f") {unit}"
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """``superhelix analyze``: what a bag holds and the run's mean velocities."""
+    from .bag.analysis import load, plot, summarize
+
+    data = load(args.bag, args.pose_topic, args.twist_topic, clouds="last" if args.plot else
+                "none")
+    out = summarize(data)
+    if args.plot:
+        out["plot"] = str(plot(data, args.plot))
+    for warning in data.warnings:
+        print(f"superhelix: warning: {warning}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    run = out["run"] or {}
+    si = run.get("dimensionless") is not True
+    scale, unit = (1e6, "um/s") if si else (1.0, "")
+    print(f"bag          {out['bag']}")
+    span = out["sim_time_span_s"]
+    print(f"duration     {out['duration_s']:.3f} s recorded"
+          + (f", {span:.3f} s of simulation time" if span is not None else ""))
+    print("messages     " + ", ".join(f"{t} {n}" for t, n in sorted(out["counts"].items())))
+    if run:
+        gait = run.get("gait", {})
+        print(f"gait         {run.get('species')} {run.get('chirality')} {run.get('model')}: "
+              + "  ".join(f"{k}={gait[k]:.5g}" for k in GAIT_FIELDS if k in gait))
+        if run.get("mean_velocity") is not None:
+            print(f"core <U>     {_vector(run['mean_velocity'], scale, unit)}")
+    print(f"<U> lab      {_vector(out['mean_lab_velocity'], scale, unit)}"
+          + (f"  speed {out['mean_speed'] * scale:.4g} {unit}" if out["mean_speed"] else "")
+          + (f"  (poses on {out['pose_topic']})" if out["pose_topic"] else ""))
+    print(f"<U> body     {_vector(out['mean_body_velocity'], scale, unit)}"
+          + (f"  (twists on {out['twist_topic']})" if out["twist_topic"] else ""))
+    print(f"<W> body     {_vector(out['mean_body_angular_velocity'], 1.0, 'rad/s')}")
+    if args.plot:
+        print(f"plot         {out['plot']}")
+    return 0
+
+
+def cmd_repair(args: argparse.Namespace) -> int:
+    """``superhelix bag repair``: rewrite a truncated bag with a summary and footer."""
+    from .bag.reader import repair
+
+    target, bag = repair(args.bag, args.output)
+    for warning in bag.warnings:
+        print(f"superhelix: warning: {warning}", file=sys.stderr)
+    state = "was complete" if bag.complete else "was truncated"
+    print(f"repaired {args.bag} -> {target}: {sum(bag.counts.values())} messages ({state})")
+    return 0
+
+
+def _delegate(args: argparse.Namespace) -> int:
+    """``replay`` and ``record`` run the ROS executables' own entry points."""
+    if args.command == "replay":
+        from .player import main as player_main
+
+        return player_main(["superhelix replay", *args.rest], prog="superhelix replay")
+    from .recorder import main as recorder_main
+
+    return recorder_main(["superhelix record", *args.rest])
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``superhelix``."""
     parser = argparse.ArgumentParser(prog="superhelix", description=__doc__.splitlines()[0])
@@ -245,6 +315,24 @@ def build_parser() -> argparse.ArgumentParser:
     res.add_argument("--modes", type=int)
     res.add_argument("--model", choices=("sbt", "rft"), default="sbt")
     res.add_argument("--json", action="store_true")
+    ana = sub.add_parser("analyze", help="durations, counts and mean velocities of a bag")
+    ana.add_argument("bag", help="MCAP file or rosbag2 bag directory")
+    ana.add_argument("--plot", metavar="PNG", help="write trajectory/velocity/flagellum figure")
+    ana.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    ana.add_argument("--pose-topic", help="PoseStamped or Odometry topic (default: the first)")
+    ana.add_argument("--twist-topic", help="TwistStamped or Odometry topic (default: the first)")
+    ana.set_defaults(func=cmd_analyze)
+    bag = sub.add_parser("bag", help="bag maintenance").add_subparsers(dest="bag_command",
+                                                                         required=True)
+    rep = bag.add_parser("repair", help="rewrite a truncated MCAP with a summary and footer")
+    rep.add_argument("bag")
+    rep.add_argument("-o", "--output", help="write here instead of replacing the file")
+    rep.set_defaults(func=cmd_repair)
+    for name, text in (("replay", "republish a bag on its topics (see bag_player --help)"),
+                       ("record", "record topics of the graph (see bag_recorder --help)")):
+        p = sub.add_parser(name, help=text, add_help=False)
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+        p.set_defaults(func=_delegate)
     sim.set_defaults(func=cmd_simulate)
     sub.choices["table"].set_defaults(func=cmd_table)
     res.set_defaults(func=cmd_resistance)

@@ -40,14 +40,15 @@ class Received:
 
 
 class TopicMonitor(Node):
-    """Subscribes to ``topics`` = {name: (type, qos)} and records every message."""
+    """Subscribes to ``topics`` = {name: (type, qos)} and records every message (as CDR bytes
+    with ``raw=True``)."""
 
     def __init__(self, topics: dict[str, tuple[type, QoSProfile]], name: str = "monitor",
-                 **node_kwargs: Any) -> None:
+                 raw: bool = False, **node_kwargs: Any) -> None:
         super().__init__(name, **node_kwargs)
         self.received: dict[str, Received] = {topic: Received() for topic in topics}
         self._lock = threading.Lock()
-        self._subs = [self.create_subscription(kind, topic, self._recorder(topic), qos)
+        self._subs = [self.create_subscription(kind, topic, self._recorder(topic), qos, raw=raw)
                       for topic, (kind, qos) in topics.items()]
 
     def _recorder(self, topic: str) -> Callable[[Any], None]:

@@ -10,24 +10,23 @@ The loop runs on the steady clock: tick k is the timer call scheduled at
 ``anchor + k / publish_rate`` (read from the timer itself, so a late callback still knows which
 tick it is) and publishes the state at exactly ``t_anchor + k · real_time_factor /
 publish_rate`` simulation time. When the timer had to drop calls (more than a period late), the
-next call publishes only the newest state and the dropped ticks are counted as overruns. Gait changes are solved in a worker thread and swapped in at a
-tick, keeping time, position and orientation.
+next call publishes only the newest state and the dropped ticks are counted as overruns. Gait
+changes are solved in a worker thread and swapped in at a tick, keeping time, position and
+orientation. With ``bag_path`` (or ``--bag``) every published message is also recorded.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
-import signal
 import sys
 import threading
 import time
-from collections import deque
+from collections import Counter, deque
 from typing import Any
 
 import numpy as np
-import rclpy
-import rclpy.exceptions
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import (
@@ -37,11 +36,9 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import SetBool, Trigger
@@ -51,7 +48,12 @@ from msg_adapters.cloud import flagellum_cloud, flagellum_marker
 from msg_adapters.stamps import clock
 from msg_adapters.state import odometry, path, pose_stamped, transform_stamped, twist_stamped
 
+from .bag.errors import BagError
+from .bag.schema import type_name_of
+from .bag.writer import METADATA_NAME, BagWriter
 from .model.errors import SuperhelixError
+from .process import parse_args, run
+from .qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS, TF_QOS, profile_dict
 from .simulation.config import (
     GAIT_FIELDS,
     PARAMETERS,
@@ -74,18 +76,7 @@ try:  # optional: not on PyPI, present on a ROS 2 distro
 except ImportError:
     TFMessage = None
 
-__all__ = ["SwimmerNode", "STATE_QOS", "CLOUD_QOS", "CLOCK_QOS", "main"]
-
-#: ros2.md §4: reliable depth 10 for state, sensor data for clouds, best effort 1 for /clock.
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                       history=HistoryPolicy.KEEP_LAST)
-CLOUD_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT,
-                       history=HistoryPolicy.KEEP_LAST)
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
-                       history=HistoryPolicy.KEEP_LAST)
-TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                    history=HistoryPolicy.KEEP_LAST)
-
+__all__ = ["SwimmerNode", "main"]
 
 def _descriptor(name: str) -> ParameterDescriptor:
     spec = PARAMETERS[name]
@@ -146,6 +137,12 @@ class SwimmerNode(Node):
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._make_publishers()
+        self.bag: BagWriter | None = None
+        self.bag_error = ""
+        self.published: Counter[str] = Counter()
+        #: held while a tick, service or diagnostics publishes; close() waits for it
+        self._publishing = threading.Lock()
+        self._start_recording(self.config.run.bag_path)
         self._control_services = [
             self.create_service(SetBool, "~/pause", self._on_pause),
             self.create_service(Trigger, "~/reset", self._on_reset),
@@ -219,6 +216,9 @@ class SwimmerNode(Node):
         if (run.publish_rate, run.diagnostics_rate) != (old.run.publish_rate,
                                                         old.run.diagnostics_rate):
             self._start_timers()
+        if run.bag_path != old.run.bag_path:
+            self._stop_recording(wait=False)
+            self._start_recording(run.bag_path)
 
     # ------------------------------------------------------------------ gait changes
     def _request_gait(self, config: SwimmerConfig) -> None:
@@ -260,6 +260,8 @@ class SwimmerNode(Node):
         self.last_solve_time = prepared.prepare_time
         self.gait_changes += 1
         self.gait_change_latency = latency
+        if self.bag is not None:
+            self.bag.add_metadata(f"{METADATA_NAME}.gait_change", self._run_record(prepared))
         self.get_logger().info(f"gait changed in {latency:.2f} s (solve {prepared.prepare_time:.2f}"
                                f" s): {self._describe(prepared)}")
 
@@ -327,6 +329,10 @@ class SwimmerNode(Node):
         return run.real_time_factor / run.publish_rate
 
     def _on_tick(self) -> None:
+        with self._publishing:
+            self._tick()
+
+    def _tick(self) -> None:
         start = time.perf_counter()
         self._take_pending()
         if self.paused or self._closed:
@@ -356,33 +362,37 @@ class SwimmerNode(Node):
         t, x, q = sim.t, sim.x, sim.q
         u, w = sim.twist()
         world, body = run.world_frame, run.body_frame
-        self._pose_pub.publish(pose_stamped(t, x, q, world))
-        self._twist_pub.publish(twist_stamped(t, u, w, body))
-        self._odom_pub.publish(odometry(t, x, q, u, w, world, body))
+        self._out(self._pose_pub, pose_stamped(t, x, q, world))
+        self._out(self._twist_pub, twist_stamped(t, u, w, body))
+        self._out(self._odom_pub, odometry(t, x, q, u, w, world, body))
         self._rates.poses += 1
         if self._clock_pub is not None and run.publish_clock:
-            self._clock_pub.publish(clock(t))
+            self._out(self._clock_pub, clock(t))
         if self._tf_pub is not None:
-            self._tf_pub.publish(TFMessage(transforms=[transform_stamped(t, x, q, world, body)]))
+            self._out(self._tf_pub,
+                      TFMessage(transforms=[transform_stamped(t, x, q, world, body)]))
         base = run.publish_rate
         if everything or self._crossed(run.cloud_rate, base, previous, now):
             flag = sim.flagellum(run.cloud_stride, run.viscosity)
-            self._cloud_pub.publish(flagellum_cloud(t, flag.points, flag.s, flag.force, world))
+            self._out(self._cloud_pub, flagellum_cloud(t, flag.points, flag.s, flag.force, world))
             idx = np.linspace(0, len(flag.points) - 1, min(run.marker_points, len(flag.points)))
             width = 2.0 * float(self._prepared.scales.to_si_length(self._prepared.gait.a))
-            self._marker_pub.publish(flagellum_marker(t, flag.points[idx.round().astype(int)],
-                                                      world, width))
+            self._out(self._marker_pub, flagellum_marker(t, flag.points[idx.round().astype(int)],
+                                                         world, width))
             self._rates.clouds += 1
         if everything or self._crossed(run.path_rate, base, previous, now):
             if run.path_length > 0:
                 self._trail.append(pose_stamped(t, x, q, world))
             msg = path(t, np.zeros((0, 3)), world)
             msg.poses = list(self._trail)
-            self._path_pub.publish(msg)
+            self._out(self._path_pub, msg)
 
     def _on_diagnostics(self) -> None:
-        if self._diag_pub is None:
-            return
+        with self._publishing:
+            if self._diag_pub is not None and not self._closed:
+                self._diagnostics()
+
+    def _diagnostics(self) -> None:
         rates, now = self._rates, time.monotonic()
         wall = max(now - rates.wall0, 1e-9)
         prep = self._prepared
@@ -395,6 +405,8 @@ class SwimmerNode(Node):
             level, message = "warn", "no physical scales: dimensionless output"
         if self.gait_error:
             level, message = "error", f"last gait change failed: {self.gait_error}"
+        if self.bag_error:
+            level, message = "error", self.bag_error
         values = {
             "pose_rate_hz": rates.poses / wall,
             "cloud_rate_hz": rates.clouds / wall,
@@ -415,10 +427,73 @@ class SwimmerNode(Node):
             "modes": prep.config.resolution.modes,
             "mean_speed": float(np.linalg.norm(prep.mean_velocity_si)),
             "efficiency": prep.result.eta,
+            "recording": self.bag.file_path if self.bag is not None else "",
+            "recorded_messages": sum(self.bag.counts.values()) if self.bag is not None else 0,
         }
-        self._diag_pub.publish(diagnostic_array(self.sim.t, "swimmer: simulation", level,
-                                                message, values, "superhelix_ros"))
+        self._out(self._diag_pub, diagnostic_array(self.sim.t, "swimmer: simulation", level,
+                                                   message, values, "superhelix_ros"))
         rates.reset(now, self.sim.t)
+
+    # ------------------------------------------------------------------ recording
+    def _out(self, publisher, msg) -> None:
+        """Publish, and record the message when a bag is open (log time = wall clock, ns)."""
+        publisher.publish(msg)
+        self.published[publisher.topic_name] += 1
+        if self.bag is not None:
+            self.bag.write(publisher.topic_name, serialize_message(msg), time.time_ns())
+
+    def _run_record(self, prepared: PreparedGait) -> dict[str, str]:
+        """The MCAP metadata record of a run: gait, settings and the core's averages (JSON)."""
+        cfg, res = prepared.config, prepared.result
+        return {
+            "species": json.dumps(cfg.values["species"]),
+            "chirality": json.dumps(cfg.values["chirality"]),
+            "model": json.dumps(cfg.model),
+            "gait": json.dumps(cfg.gait.as_dict()),
+            "resolution": json.dumps(cfg.resolution.as_dict()),
+            "scales": json.dumps({"length_m": cfg.scales.length, "time_s": cfg.scales.time}),
+            "dimensionless": json.dumps(cfg.dimensionless),
+            "parameters": json.dumps(dict(cfg.values)),
+            "mean_velocity": json.dumps(prepared.mean_velocity_si.tolist()),
+            "U_tilde": json.dumps(res.U_tilde),
+            "eta": json.dumps(res.eta),
+            "sim_time_s": json.dumps(self.sim.t if hasattr(self, "sim") else 0.0),
+        }
+
+    def _start_recording(self, path: str) -> None:
+        """Open a bag and declare every publisher's topic; a failure is logged and reported in
+        /diagnostics, and publishing goes on."""
+        if not path:
+            return
+        try:
+            bag = BagWriter(path, on_error=self._on_bag_error)
+            for pub in (self._pose_pub, self._twist_pub, self._odom_pub, self._cloud_pub,
+                        self._path_pub, self._marker_pub, self._clock_pub, self._diag_pub,
+                        self._tf_pub):
+                if pub is not None:
+                    bag.add_topic(pub.topic_name, type_name_of(pub.msg_type),
+                                  [profile_dict(pub.qos_profile)])
+            bag.add_metadata(METADATA_NAME, self._run_record(self._prepared))
+        except BagError as err:
+            self._on_bag_error(str(err))
+            return
+        self.bag, self.bag_error = bag, ""
+        self.get_logger().info(f"recording to {bag.file_path}")
+
+    def _on_bag_error(self, message: str) -> None:
+        self.bag_error = message
+        self.get_logger().error(f"{message}; recording stopped, publishing continues")
+
+    def _stop_recording(self, wait: bool = True) -> None:
+        bag, self.bag = self.bag, None
+        if bag is None:
+            return
+        if wait:
+            bag.close()
+            self.get_logger().info(f"bag closed: {bag.file_path} "
+                                   f"({sum(bag.counts.values())} messages)")
+        else:
+            threading.Thread(target=bag.close, name="bag-close", daemon=False).start()
 
     # ------------------------------------------------------------------ services
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response):
@@ -432,6 +507,10 @@ class SwimmerNode(Node):
         return response
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
+        with self._publishing:
+            return self._reset(response)
+
+    def _reset(self, response: Trigger.Response) -> Trigger.Response:
         self.sim.reset()
         self._trail.clear()
         self._anchor()
@@ -441,6 +520,10 @@ class SwimmerNode(Node):
         return response
 
     def _on_step(self, request: Trigger.Request, response: Trigger.Response):
+        with self._publishing:
+            return self._step(response)
+
+    def _step(self, response: Trigger.Response) -> Trigger.Response:
         if not self.paused:
             response.success = False
             response.message = "step is only allowed while paused: call ~/pause with data: true"
@@ -454,12 +537,14 @@ class SwimmerNode(Node):
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:
-        """Stop timers and the solver thread's hand-over; idempotent."""
+        """Stop timers and the solver thread's hand-over, finish the bag; idempotent."""
         self._closed = True
         self._generation += 1
-        for timer in (self._tick_timer, self._diag_timer):
-            if timer is not None:
-                timer.cancel()
+        with self._publishing:
+            for timer in (self._tick_timer, self._diag_timer):
+                if timer is not None:
+                    timer.cancel()
+            self._stop_recording()
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -468,6 +553,9 @@ def _parser() -> argparse.ArgumentParser:
         description="Real-time superhelical swimmer (SBT) on ROS 2 topics. ROS arguments go "
                     "after --ros-args, e.g. --ros-args --params-file config/tenebrio_molitor.yaml"
                     " -p real_time_factor:=0.5")
+    parser.add_argument("--bag", default=None, metavar="PATH",
+                        help="record every published message to PATH (.mcap file or rosbag2 "
+                             "directory); same as -p bag_path:=PATH")
     parser.add_argument("--duration", type=float, default=None,
                         help="stop after this many wall-clock seconds (default: run until "
                              "SIGINT/SIGTERM)")
@@ -477,39 +565,11 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``swimmer_node``: run until SIGINT/SIGTERM (or --duration), exit 0;
     a configuration error prints one line and exits 2."""
-    argv = list(sys.argv if argv is None else argv)
-    from rclpy.utilities import remove_ros_args
-
-    opts = _parser().parse_args(remove_ros_args(argv)[1:])
-    if opts.duration is not None and not opts.duration > 0:
-        print(f"swimmer_node: error: --duration = {opts.duration} is out of range: allowed > 0",
-              file=sys.stderr)
-        return 2
+    opts, argv = parse_args(_parser(), argv)
     sys.setswitchinterval(5e-4)  # the solver thread must not hold the GIL for long
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        node = SwimmerNode()
-    except (SuperhelixError, rclpy.exceptions.ParameterException) as err:
-        print(f"swimmer_node: error: {err}", file=sys.stderr)
-        rclpy.shutdown()
-        return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    deadline = None if opts.duration is None else time.monotonic() + opts.duration
-    try:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
-            if deadline is not None and time.monotonic() >= deadline:
-                break
-    finally:
-        node.close()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown()
-    return 0
+    overrides = [] if opts.bag is None else [Parameter("bag_path", value=opts.bag)]
+    return run("swimmer_node", argv, lambda: SwimmerNode(parameter_overrides=overrides),
+               opts.duration)
 
 
 if __name__ == "__main__":

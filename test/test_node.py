@@ -31,7 +31,8 @@ from msg_adapters.state import pose_arrays
 from superhelix_ros.model import preset
 from superhelix_ros.model.kinematics import quat_to_matrix
 from superhelix_ros.monitor import TopicMonitor
-from superhelix_ros.node import CLOCK_QOS, CLOUD_QOS, STATE_QOS, SwimmerNode
+from superhelix_ros.node import SwimmerNode
+from superhelix_ros.qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS
 from superhelix_ros.simulation import defaults, validate
 from superhelix_ros.simulation.config import preset_fields
 

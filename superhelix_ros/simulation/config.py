@@ -127,6 +127,8 @@ PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
     ParamSpec("cloud_stride", 1, "publish every n-th quadrature node in the cloud", 1, 100),
     ParamSpec("marker_points", 200, "points of the LINE_STRIP marker", 2, 5000),
     ParamSpec("diagnostics_rate", 1.0, "/diagnostics rate", 0.1, 10.0, unit="Hz"),
+    ParamSpec("bag_path", "", "record every published message to this MCAP file (.mcap) or "
+              "rosbag2 directory ('' = off)"),
 ]}
 
 
@@ -160,6 +162,7 @@ class RunSettings:
     marker_points: int
     diagnostics_rate: float
     viscosity: float
+    bag_path: str
 
 
 @dataclass(frozen=True)

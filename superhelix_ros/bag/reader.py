@@ -1,0 +1,234 @@
+"""Reading MCAP bags (ours or rosbag2's) by scanning, so a truncated recording still yields
+every complete chunk; repair of a truncated bag; decoding CDR into message objects.
+
+A bag is a ``.mcap`` file or a rosbag2 directory (``metadata.yaml`` naming the files, or the
+``*.mcap`` files in it). Records are read in file order with mcap's StreamReader; a file that
+ends early (no footer: the recording was killed) stops at the last complete record with a
+warning. Only CDR channels with ``ros2msg`` (or ``ros2idl``) schemas are decoded; others are
+skipped with a warning naming them. Decoding needs the message package installed
+(``rclpy.serialization``; the only ROS import here, loaded lazily).
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+from .errors import BagError
+
+__all__ = ["BagMessage", "Bag", "open_bag", "bag_files", "message_class", "decode", "repair",
+           "DECODABLE_ENCODINGS"]
+
+DECODABLE_ENCODINGS = ("ros2msg", "ros2idl")
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    """One message: topic, type ``pkg/msg/Type``, times (ns), sequence and CDR bytes."""
+
+    topic: str
+    type_name: str
+    log_time: int
+    publish_time: int
+    sequence: int
+    data: bytes
+
+
+@dataclass
+class Bag:
+    """What a scan of a bag found: channels (topic → type, encoding, metadata), schemas,
+    metadata records (in order), per-topic counts, and the warnings of the scan."""
+
+    path: Path
+    files: list[Path]
+    topics: dict[str, dict[str, Any]] = field(default_factory=dict)
+    metadata: list[tuple[str, dict[str, str]]] = field(default_factory=list)
+    counts: dict[str, int] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    complete: bool = True
+
+    def messages(self, topics: list[str] | None = None) -> Iterator[BagMessage]:
+        """Messages of the decodable topics (all, or those listed), in file order."""
+        wanted = None if topics is None else set(topics)
+        for msg in _scan(self, decodable_only=True):
+            if wanted is None or msg.topic in wanted:
+                yield msg
+
+    def topic_metadata(self, name: str) -> dict[str, str]:
+        """The last metadata record called ``name`` ({} if none)."""
+        found = [data for n, data in self.metadata if n == name]
+        return found[-1] if found else {}
+
+
+def bag_files(path: str | os.PathLike) -> list[Path]:
+    """The MCAP files of a bag path (a file, or a rosbag2 directory)."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"bag {path} does not exist")
+    if path.is_file():
+        return [path]
+    meta = path / "metadata.yaml"
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            names = info["relative_file_paths"]
+        except (yaml.YAMLError, KeyError, TypeError) as err:
+            raise BagError(f"malformed {meta}: {err}") from None
+        files = [path / Path(n).name for n in names]
+    else:
+        files = sorted(path.glob("*.mcap"))
+    if not files:
+        raise BagError(f"bag directory {path} holds no .mcap file")
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise BagError(f"bag {path} names missing files: {', '.join(missing)}")
+    return files
+
+
+def _records(bag: Bag, file: Path) -> Iterator[Any]:
+    """Records of one file; a truncated or corrupt tail ends the scan with a warning."""
+    with open(file, "rb") as f:
+        head = f.read(8)
+        if head != b"\x89MCAP0\r\n":
+            raise BagError(f"{file} is not an MCAP file (bad magic {head[:8]!r})")
+        f.seek(0)
+        reader = StreamReader(f, validate_crcs=True)
+        count = 0
+        try:
+            for record in reader.records:
+                count += 1
+                yield record
+        except Exception as err:  # noqa: BLE001 - any damage ends the scan, reported
+            bag.complete = False
+            what = "ends early (no footer: the recording was interrupted)" \
+                if type(err).__name__ in ("EndOfFile", "error") else f"is damaged ({err})"
+            warning = (f"{file.name} {what}; read the {count} records before it "
+                       "(`superhelix bag repair` rewrites it with a summary)")
+            if warning not in bag.warnings:
+                bag.warnings.append(warning)
+
+
+def _scan(bag: Bag, decodable_only: bool = False, collect: bool = False) -> Iterator[BagMessage]:
+    for file in bag.files:
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
+        for record in _records(bag, file):
+            if isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel):
+                channels[record.id] = record
+                if collect:
+                    _note_channel(bag, record, schemas.get(record.schema_id))
+            elif isinstance(record, Metadata) and collect:
+                bag.metadata.append((record.name, dict(record.metadata)))
+            elif isinstance(record, Message):
+                channel = channels.get(record.channel_id)
+                if channel is None:
+                    continue
+                info = bag.topics.get(channel.topic, {})
+                if decodable_only and info.get("skip"):
+                    continue
+                if collect:
+                    bag.counts[channel.topic] = bag.counts.get(channel.topic, 0) + 1
+                schema = schemas.get(channel.schema_id)
+                yield BagMessage(channel.topic, schema.name if schema else "", record.log_time,
+                                 record.publish_time, record.sequence, record.data)
+
+
+def _note_channel(bag: Bag, channel: Channel, schema: Schema | None) -> None:
+    if channel.topic in bag.topics:  # channels repeat in the summary section
+        return
+    encoding = schema.encoding if schema else ""
+    info = {"type": schema.name if schema else "", "schema_encoding": encoding,
+            "message_encoding": channel.message_encoding, "metadata": dict(channel.metadata),
+            "schema": schema.data.decode(errors="replace") if schema else "", "skip": ""}
+    if channel.message_encoding != "cdr":
+        info["skip"] = (f"message encoding {channel.message_encoding!r} (allowed cdr)")
+    elif encoding not in DECODABLE_ENCODINGS:
+        info["skip"] = (f"schema encoding {encoding!r} (allowed "
+                        f"{', '.join(DECODABLE_ENCODINGS)})")
+    if info["skip"]:
+        bag.warnings.append(f"skipped topic {channel.topic}: {info['skip']}")
+    bag.topics[channel.topic] = info
+
+
+def open_bag(path: str | os.PathLike) -> Bag:
+    """Scan a bag once for its topics, metadata and counts (messages are read again lazily
+    by :meth:`Bag.messages`). Raises BagError if it is not a readable MCAP at all."""
+    bag = Bag(Path(path), bag_files(path))
+    for _ in _scan(bag, collect=True):
+        pass
+    return bag
+
+
+def message_class(type_name: str) -> type:
+    """The installed Python class of ``pkg/msg/Type`` (BagError if not installed)."""
+    parts = type_name.split("/")
+    if len(parts) != 3 or parts[1] != "msg":
+        raise BagError(f"type {type_name!r} is not a message type: allowed pkg/msg/Type")
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
+    except (ImportError, AttributeError):
+        raise BagError(f"type {type_name} cannot be decoded: its message package "
+                       f"{parts[0]!r} is not installed") from None
+
+
+def decode(msg: BagMessage) -> Any:
+    """CDR bytes → message object of the installed type."""
+    from rclpy.serialization import deserialize_message
+
+    cls = message_class(msg.type_name)
+    try:
+        return deserialize_message(msg.data, cls)
+    except Exception as err:  # noqa: BLE001 - rclpy raises plain exceptions on bad CDR
+        raise BagError(f"message {msg.sequence} on {msg.topic} does not decode as "
+                       f"{msg.type_name}: {err}") from None
+
+
+def repair(path: str | os.PathLike, output: str | os.PathLike | None = None) -> tuple[Path, Bag]:
+    """Rewrite a (possibly truncated) bag file with every readable record and a proper summary
+    and footer. Without ``output`` the file is replaced in place (atomically)."""
+    files = bag_files(path)
+    if len(files) != 1:
+        raise BagError(f"repair takes one MCAP file; {path} has {len(files)}")
+    source = files[0]
+    target = Path(output) if output is not None else source
+    tmp = target.with_name(target.name + ".repair")
+    bag = Bag(Path(path), files)
+    try:
+        with open(tmp, "wb") as out:
+            writer = Writer(out, compression=CompressionType.ZSTD)
+            writer.start(profile="ros2", library="superhelix_ros repair")
+            schema_ids: dict[int, int] = {}
+            channel_ids: dict[int, int] = {}
+            topics: dict[int, str] = {}
+            for record in _records(bag, source):
+                if isinstance(record, Schema) and record.id not in schema_ids:
+                    schema_ids[record.id] = writer.register_schema(record.name, record.encoding,
+                                                                   record.data)
+                elif isinstance(record, Channel) and record.id not in channel_ids:
+                    channel_ids[record.id] = writer.register_channel(
+                        record.topic, record.message_encoding,
+                        schema_ids.get(record.schema_id, 0), dict(record.metadata))
+                    topics[record.id] = record.topic
+                elif isinstance(record, Metadata):
+                    writer.add_metadata(record.name, dict(record.metadata))
+                elif isinstance(record, Message) and record.channel_id in channel_ids:
+                    writer.add_message(channel_ids[record.channel_id], record.log_time,
+                                       record.data, record.publish_time, record.sequence)
+                    topic = topics[record.channel_id]
+                    bag.counts[topic] = bag.counts.get(topic, 0) + 1
+            writer.finish()
+        os.replace(tmp, target)
+    except OSError as err:
+        raise BagError(f"cannot write the repaired bag {target}: {err.strerror}") from None
+    return target, bag

@@ -1,0 +1,152 @@
+"""``bag_player`` / ``superhelix replay``: republish a bag's messages on their topics.
+
+Each topic gets a publisher of its recorded type with its recorded QoS (the first
+``offered_qos_profiles`` entry); the recorded CDR bytes are published unchanged, in file order,
+at their recorded timing: message i goes out at ``start + (log_time_i - log_time_0) / rate``
+on the steady clock. ``--clock`` publishes ``/clock`` with the bag time (log time) before every
+message, at most every 10 ms of bag time, and then skips a recorded ``/clock`` topic.
+``--delay`` waits after creating the publishers so subscribers can match before the first
+message (volatile topics are not re-sent).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from typing import Any
+
+import rclpy
+import yaml
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from msg_adapters.stamps import clock as clock_msg
+
+from .bag.errors import BagError
+from .bag.reader import Bag, message_class, open_bag
+from .process import StartupError, fail, parse_args, stop_event
+from .qos import CLOCK_QOS, profile_from_dict
+
+__all__ = ["BagPlayer", "main"]
+
+CLOCK_PERIOD_NS = 10_000_000
+
+
+class BagPlayer(Node):
+    """Publishers for a bag's topics and :meth:`play` to replay it."""
+
+    def __init__(self, bag: Bag | str, rate: float = 1.0, topics: list[str] | None = None,
+                 publish_clock: bool = False, **node_kwargs: Any) -> None:
+        super().__init__("bag_player", **node_kwargs)
+        if not rate > 0:
+            raise BagError(f"rate = {rate} is out of range: allowed rate > 0")
+        self.bag = open_bag(bag) if isinstance(bag, str) else bag
+        self.rate = rate
+        self.publish_clock = publish_clock
+        for warning in self.bag.warnings:
+            self.get_logger().warning(warning)
+        names = [t for t, info in self.bag.topics.items() if not info["skip"]]
+        if topics is not None:
+            unknown = sorted(set(topics) - set(names))
+            if unknown:
+                raise BagError(f"topics {', '.join(unknown)} are not in the bag (or cannot be "
+                               f"replayed): allowed {', '.join(sorted(names)) or 'none'}")
+            names = [t for t in names if t in topics]
+        if publish_clock:
+            names = [t for t in names if t != "/clock"]
+        self.publishers_by_topic = {}
+        for topic in names:
+            info = self.bag.topics[topic]
+            try:
+                cls = message_class(info["type"])
+            except BagError as err:
+                self.get_logger().warning(f"not replaying {topic}: {err}")
+                continue
+            self.publishers_by_topic[topic] = self.create_publisher(
+                cls, topic, _recorded_qos(info["metadata"]))
+        if not self.publishers_by_topic:
+            raise BagError(f"nothing to replay in {self.bag.path}")
+        self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS) if publish_clock \
+            else None
+        self.published = 0
+
+    def play(self, stop: threading.Event, loop: bool = False) -> int:
+        """Replay (once, or until ``stop`` with ``loop``); returns messages published."""
+        while not stop.is_set():
+            self._play_once(stop)
+            if not loop:
+                break
+        return self.published
+
+    def _play_once(self, stop: threading.Event) -> None:
+        start = first = None
+        last_clock = None
+        for msg in self.bag.messages(list(self.publishers_by_topic)):
+            if stop.is_set():
+                return
+            if first is None:
+                first, start = msg.log_time, time.monotonic()
+            wait = start + (msg.log_time - first) * 1e-9 / self.rate - time.monotonic()
+            while wait > 0 and not stop.is_set():
+                time.sleep(min(wait, 0.05))
+                wait = start + (msg.log_time - first) * 1e-9 / self.rate - time.monotonic()
+            if self._clock_pub is not None and (last_clock is None or
+                                                msg.log_time - last_clock >= CLOCK_PERIOD_NS):
+                self._clock_pub.publish(clock_msg(msg.log_time * 1e-9))
+                last_clock = msg.log_time
+            self.publishers_by_topic[msg.topic].publish(msg.data)
+            self.published += 1
+
+
+def _recorded_qos(metadata: dict[str, str]):
+    try:
+        profiles = yaml.safe_load(metadata.get("offered_qos_profiles", "") or "[]") or []
+        return profile_from_dict(profiles[0] if profiles else {})
+    except (yaml.YAMLError, AttributeError, TypeError, IndexError, KeyError):
+        return profile_from_dict({})
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="bag_player", description=__doc__.splitlines()[0])
+    parser.add_argument("bag", help="MCAP file or rosbag2 bag directory")
+    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
+    parser.add_argument("--loop", action="store_true", help="replay until interrupted")
+    parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these")
+    parser.add_argument("--clock", action="store_true", help="publish /clock from the bag")
+    parser.add_argument("--delay", type=float, default=0.0,
+                        help="seconds to wait for subscribers before the first message")
+    return parser
+
+
+def main(argv: list[str] | None = None, prog: str = "bag_player") -> int:
+    """Entry point of ``bag_player`` and ``superhelix replay``."""
+    opts, argv = parse_args(_parser(), argv)
+    if not opts.rate > 0:
+        return fail(prog, f"--rate = {opts.rate} is out of range: allowed > 0")
+    if opts.delay < 0:
+        return fail(prog, f"--delay = {opts.delay} is out of range: allowed >= 0")
+    try:
+        bag = open_bag(opts.bag)
+    except BagError as err:
+        return fail(prog, err)
+    stop = stop_event()
+    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        player = BagPlayer(bag, opts.rate, opts.topics, opts.clock)
+    except StartupError as err:
+        rclpy.shutdown()
+        return fail(prog, err)
+    try:
+        stop.wait(opts.delay)
+        count = player.play(stop, opts.loop)
+        player.get_logger().info(f"replayed {count} messages")
+    finally:
+        player.destroy_node()
+        rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""The life of a ROS 2 process (ros2.md §2 "Shutdown"): own SIGINT/SIGTERM handlers setting an
+event, ``rclpy.init`` without rclpy's signal handlers, a ``spin_once`` loop until the event (or a
+deadline), then close, ``executor.shutdown``, ``destroy_node``, ``rclpy.shutdown`` — exit 0
+with no traceback. Start-up errors print one line ``<prog>: error: …`` and exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable
+
+import rclpy
+import rclpy.exceptions
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+
+from .model.errors import SuperhelixError
+
+__all__ = ["StartupError", "parse_args", "stop_event", "run", "fail"]
+
+#: Errors that end a process at start-up with exit code 2.
+StartupError = (SuperhelixError, rclpy.exceptions.ParameterException, OSError)
+
+
+def parse_args(parser: argparse.ArgumentParser, argv: list[str] | None) -> tuple[
+        argparse.Namespace, list[str]]:
+    """Parse the non-ROS arguments; returns them and the full argv for ``rclpy.init``."""
+    argv = list(sys.argv if argv is None else argv)
+    return parser.parse_args(remove_ros_args(argv)[1:]), argv
+
+
+def fail(prog: str, message: object) -> int:
+    """Print ``prog: error: message`` on stderr; return exit code 2."""
+    print(f"{prog}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def stop_event() -> threading.Event:
+    """An event set by SIGINT or SIGTERM (install before ``rclpy.init``)."""
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
+def run(prog: str, argv: list[str], make_node: Callable[[], Node],
+        duration: float | None = None) -> int:
+    """Create the node and spin it until SIGINT/SIGTERM or ``duration`` wall seconds; the
+    node's ``close()`` (if any) runs before it is destroyed."""
+    if duration is not None and not duration > 0:
+        return fail(prog, f"--duration = {duration} is out of range: allowed > 0")
+    stop = stop_event()
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = make_node()
+    except StartupError as err:
+        rclpy.shutdown()
+        return fail(prog, err)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    deadline = None if duration is None else time.monotonic() + duration
+    try:
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
+            if deadline is not None and time.monotonic() >= deadline:
+                break
+    finally:
+        if hasattr(node, "close"):
+            node.close()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown()
+    return 0

@@ -1,0 +1,318 @@
+"""MCAP bags without a ROS graph: schemas, the writer, the scanning reader, repair, analysis
+and the bag command line, checked with an independent reader (rosbags, stored schemas only)."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from mcap.writer import Writer
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
+from rclpy.serialization import serialize_message
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
+from visualization_msgs.msg import Marker
+
+from msg_adapters.cloud import flagellum_cloud
+from msg_adapters.state import pose_stamped, twist_stamped
+from superhelix_ros import cli
+from superhelix_ros.bag import BagError, BagWriter, open_bag, repair
+from superhelix_ros.bag.analysis import load, plot, summarize
+from superhelix_ros.bag.schema import (
+    SEPARATOR,
+    message_definition,
+    share_directory,
+    type_hash,
+    type_name_of,
+)
+
+TYPES = [PoseStamped, TwistStamped, Odometry, PointCloud2, PathMsg, Marker, Clock,
+         DiagnosticArray]
+STATE = {"history": "keep_last", "depth": 10, "reliability": "reliable",
+         "durability": "volatile"}
+CLOUD = {"history": "keep_last", "depth": 5, "reliability": "best_effort",
+         "durability": "volatile"}
+
+
+def rosbags_read(path: Path) -> dict[str, list]:
+    """Every message decoded by rosbags from the schemas stored in the file alone."""
+    out: dict[str, list] = {}
+    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+        for conn, _, raw in reader.messages():
+            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    return out
+
+
+def straight_run(path: Path, n: int = 200, rate: float = 100.0, v=(1e-6, -2e-6, 3e-6),
+                 flush_interval: float = 1.0, **run) -> Path:
+    """A bag of a body moving at constant velocity v (m/s), with twists, clouds, metadata."""
+    bag = BagWriter(path, flush_interval=flush_interval)
+    bag.add_topic("/swimmer/pose", "geometry_msgs/msg/PoseStamped", [STATE])
+    bag.add_topic("/swimmer/twist", "geometry_msgs/msg/TwistStamped", [STATE])
+    bag.add_topic("/swimmer/flagellum", "sensor_msgs/msg/PointCloud2", [CLOUD])
+    bag.add_metadata("superhelix_ros", {"species": json.dumps("test"),
+                                        "gait": json.dumps({"R": 1.5, "K": 0.2}), **run})
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    t0 = 1_700_000_000_000_000_000
+    for i in range(n):
+        t = i / rate
+        log = t0 + int(round(t * 1e9))
+        x = np.array(v) * t
+        bag.write("/swimmer/pose", serialize_message(pose_stamped(t, x, q)), log)
+        bag.write("/swimmer/twist", serialize_message(twist_stamped(t, np.array(v),
+                                                                    np.array([0, 0, 2.0]))), log)
+        if i % 10 == 0:
+            pts = x + np.linspace(0, 1e-5, 50)[:, None] * np.array([0, 0, 1.0])
+            cloud = flagellum_cloud(t, pts, np.linspace(0, 1e-5, 50), np.zeros((50, 3)))
+            bag.write("/swimmer/flagellum", serialize_message(cloud), log)
+    bag.close()
+    return path
+
+
+def test_schema_is_the_installed_definition_with_each_dependency_once():
+    for cls in TYPES:
+        name = type_name_of(cls)
+        text = message_definition(name)
+        parts = text.split(f"\n{SEPARATOR}\n")
+        pkg, _, typ = name.split("/")
+        assert parts[0] == (share_directory(pkg) / "msg" / f"{typ}.msg").read_text()
+        deps = []
+        for part in parts[1:]:
+            header, body = part.split("\n", 1)
+            assert header.startswith("MSG: ")
+            dep_pkg, dep = header[5:].split("/")
+            assert body == (share_directory(dep_pkg) / "msg" / f"{dep}.msg").read_text()
+            deps.append(f"{dep_pkg}/msg/{dep}")
+        desc = json.loads((share_directory(pkg) / "msg" / f"{typ}.json").read_text())
+        refs = desc["type_description_msg"]["referenced_type_descriptions"]
+        assert sorted(deps) == sorted(r["type_name"] for r in refs)
+        assert len(deps) == len(set(deps))
+        assert type_hash(name).startswith("RIHS01_")
+
+
+def test_unknown_message_type_is_refused_when_declaring_a_topic(tmp_path):
+    bag = BagWriter(tmp_path / "x.mcap")
+    with pytest.raises(BagError, match="no_such_msgs"):
+        bag.add_topic("/x", "no_such_msgs/msg/Thing", [STATE])
+    with pytest.raises(BagError, match="add_topic first"):
+        bag.write("/y", b"")
+    bag.close()
+
+
+def test_written_bag_decodes_with_rosbags_from_stored_schemas_only(tmp_path):
+    path = straight_run(tmp_path / "run.mcap")
+    msgs = rosbags_read(path)
+    assert {k: len(v) for k, v in msgs.items()} == {"/swimmer/pose": 200, "/swimmer/twist": 200,
+                                                    "/swimmer/flagellum": 20}
+    assert msgs["/swimmer/pose"][-1].pose.position.z == pytest.approx(3e-6 * 1.99)
+    with AnyReader([path], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+        for conn in reader.connections:
+            (qos,) = conn.ext.offered_qos_profiles
+            expected = CLOUD if conn.topic == "/swimmer/flagellum" else STATE
+            assert qos.reliability.name.lower() == expected["reliability"]
+            assert qos.depth == expected["depth"]
+
+
+def test_channel_metadata_and_run_metadata_round_trip(tmp_path):
+    path = straight_run(tmp_path / "run.mcap", eta=json.dumps(0.0148))
+    bag = open_bag(path)
+    assert bag.complete and not bag.warnings
+    meta = bag.topics["/swimmer/flagellum"]["metadata"]
+    (qos,) = yaml.safe_load(meta["offered_qos_profiles"])
+    assert qos["reliability"] == "best_effort" and qos["depth"] == 5
+    assert qos["deadline"] == {"sec": 9223372036, "nsec": 854775807}
+    assert meta["topic_type_hash"] == type_hash("sensor_msgs/msg/PointCloud2")
+    assert bag.topics["/swimmer/pose"]["schema_encoding"] == "ros2msg"
+    run = load(path).run
+    assert run["gait"] == {"R": 1.5, "K": 0.2} and run["eta"] == 0.0148
+    with open(path, "rb") as f:
+        from mcap.reader import make_reader
+
+        summary = make_reader(f).get_summary()
+    assert summary.statistics.message_count == 420
+    assert summary.statistics.channel_message_counts  # statistics written
+
+
+def test_bag_directory_gets_a_rosbag2_metadata_yaml(tmp_path):
+    path = straight_run(tmp_path / "run_dir", n=50)
+    info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    assert info["relative_file_paths"] == ["run_dir_0.mcap"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in info["topics_with_message_count"]}
+    assert counts == {"/swimmer/pose": 50, "/swimmer/twist": 50, "/swimmer/flagellum": 5}
+    assert sum(len(v) for v in rosbags_read(path).values()) == 105
+    with pytest.raises(BagError, match="not empty"):
+        BagWriter(path)
+
+
+def test_truncated_bag_yields_its_complete_chunks_and_repair_restores_it(tmp_path):
+    path = straight_run(tmp_path / "run.mcap", n=400, flush_interval=0.0)
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    bag = open_bag(cut)
+    assert not bag.complete and "ends early" in bag.warnings[0]
+    n = bag.counts["/swimmer/pose"]
+    assert 0 < n < 400
+    with pytest.raises(Exception):  # noqa: B017 - an indexed reader rejects it
+        rosbags_read(cut)
+    fixed, _ = repair(cut, tmp_path / "fixed.mcap")
+    assert len(rosbags_read(fixed)["/swimmer/pose"]) == n
+    repair(cut)  # in place
+    assert open_bag(cut).complete
+
+
+def test_unwritable_path_and_full_disk_are_reported_clearly(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(BagError, match=r"cannot record to .*file/run.mcap"):
+        BagWriter(blocker / "run.mcap")
+    if os.path.exists("/dev/full"):
+        with pytest.raises(BagError, match="cannot record to /dev/full: No space left"):
+            BagWriter("/dev/full")
+
+
+FILL_DISK = """
+import resource, signal, sys
+from rclpy.serialization import serialize_message
+from geometry_msgs.msg import PoseStamped
+from superhelix_ros.bag import BagWriter
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))  # the 'disk' holds 300 kB
+errors = []
+bag = BagWriter(sys.argv[1], flush_interval=0.0, on_error=errors.append)
+bag.add_topic("/p", "geometry_msgs/msg/PoseStamped", [{}])
+for i in range(40000):
+    bag.write("/p", serialize_message(PoseStamped()), i)
+bag.close()
+print(errors[0] if errors else "no error")
+"""
+
+
+def test_disk_full_mid_recording_stops_it_and_keeps_what_was_written(tmp_path):
+    import subprocess
+
+    path = tmp_path / "full.mcap"
+    out = subprocess.run([sys.executable, "-c", FILL_DISK, str(path)], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert f"recording to {path} failed: File too large" in out.stdout
+    bag = open_bag(path)
+    assert not bag.complete and bag.counts["/p"] > 1000
+
+
+def test_analysis_of_a_straight_run_gives_its_exact_velocities_and_a_png(tmp_path):
+    path = straight_run(tmp_path / "run.mcap")
+    data = load(path, clouds="all")
+    assert data.positions.shape == (200, 3) and data.quaternions.shape == (200, 4)
+    assert len(data.clouds) == 20 and set(data.clouds[0][1]) >= {"x", "y", "z", "s"}
+    out = summarize(data)
+    assert np.allclose(out["mean_lab_velocity"], [1e-6, -2e-6, 3e-6], rtol=1e-9)
+    assert np.allclose(out["mean_body_velocity"], [1e-6, -2e-6, 3e-6], rtol=1e-9)
+    assert np.allclose(out["mean_body_angular_velocity"], [0, 0, 2.0])
+    assert out["counts"]["/swimmer/pose"] == 200
+    assert out["duration_s"] == pytest.approx(1.99)
+    png = plot(data, tmp_path / "run.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def run_cli(capsys, *args) -> tuple[int, str, str]:
+    code = cli.main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_analyze_command_prints_velocities_json_and_writes_a_plot(tmp_path, capsys):
+    path = straight_run(tmp_path / "run.mcap")
+    code, out, _ = run_cli(capsys, "analyze", str(path), "--json", "--plot",
+                           str(tmp_path / "a.png"))
+    assert code == 0
+    result = json.loads(out)
+    assert np.allclose(result["mean_lab_velocity"], [1e-6, -2e-6, 3e-6])
+    assert (tmp_path / "a.png").exists()
+    code, out, _ = run_cli(capsys, "analyze", str(path))
+    assert code == 0 and "<U> lab" in out and "+1 -2 +3" not in out
+
+
+def _foreign_bag(path: Path, encoding: str, schema_name: str, also_good: bool) -> Path:
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2")
+        sid = w.register_schema(schema_name, encoding, b"int32 x\n")
+        cid = w.register_channel("/weird", "cdr", sid)
+        w.add_message(cid, 1, b"\x00\x01\x00\x00\x05\x00\x00\x00", 1)
+        if also_good:
+            good = w.register_schema(
+                "geometry_msgs/msg/PoseStamped", "ros2msg",
+                message_definition("geometry_msgs/msg/PoseStamped").encode())
+            gid = w.register_channel("/pose", "cdr", good)
+            for i in range(3):
+                msg = pose_stamped(float(i), np.array([i * 1e-6, 0, 0]), np.array([1.0, 0, 0, 0]))
+                w.add_message(gid, 10 + i, serialize_message(msg), 10 + i)
+        w.finish()
+    return path
+
+
+@pytest.mark.parametrize("encoding, schema_name, reason", [
+    ("protobuf", "foo.Bar", "schema encoding 'protobuf'"),
+    ("ros2msg", "foo_msgs/msg/Bar", "'foo_msgs' is not installed"),
+])
+def test_partly_bad_bag_yields_what_can_be_read_with_a_warning(tmp_path, capsys, encoding,
+                                                              schema_name, reason):
+    path = _foreign_bag(tmp_path / "b.mcap", encoding, schema_name, also_good=True)
+    code, out, err = run_cli(capsys, "analyze", str(path), "--json")
+    assert code == 0
+    assert json.loads(out)["mean_lab_velocity"] == pytest.approx([1e-6, 0, 0])
+    assert "superhelix: warning: skipped topic /weird" in err and reason in err
+    bad = _foreign_bag(tmp_path / "c.mcap", encoding, schema_name, also_good=False)
+    code, _, err = run_cli(capsys, "analyze", str(bad))
+    assert code == 2 and err.startswith("superhelix: error: ") and reason in err
+
+
+@pytest.mark.parametrize("content, words", [
+    (b"", "not an MCAP file"),
+    (b"hello world, not a bag", "not an MCAP file"),
+    (b"\x89MCAP0\r\n\x01", "no topic can be decoded"),
+])
+def test_malformed_bag_gives_one_line_and_exit_2(tmp_path, capsys, content, words):
+    path = tmp_path / "bad.mcap"
+    path.write_bytes(content)
+    for command in (["analyze", str(path)], ["bag", "repair", str(path), "-o",
+                                            str(tmp_path / "o.mcap")]):
+        code, _, err = run_cli(capsys, *command)
+        if command[0] == "bag" and words != "not an MCAP file":
+            assert code == 0  # repair writes the (empty) readable part
+            continue
+        assert code == 2, err
+        lines = err.strip().splitlines()
+        assert lines[-1].startswith("superhelix: error: ") and words in err
+        assert "Traceback" not in err
+
+
+def test_missing_bag_and_malformed_metadata_yaml_are_errors(tmp_path, capsys):
+    code, _, err = run_cli(capsys, "analyze", str(tmp_path / "nope.mcap"))
+    assert code == 2 and "does not exist" in err
+    d = tmp_path / "dir"
+    d.mkdir()
+    (d / "metadata.yaml").write_text("rosbag2_bagfile_information: [oops")
+    code, _, err = run_cli(capsys, "analyze", str(d))
+    assert code == 2 and "malformed" in err
+
+
+def test_cli_module_is_importable_without_ros_for_the_core_commands():
+    import subprocess
+
+    code = ("import sys, superhelix_ros.cli; "
+            "assert 'rclpy' not in sys.modules, 'cli pulled in rclpy'")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -1,0 +1,165 @@
+"""Recording, killing, repairing and replaying bags over real DDS."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from ros_graph import Graph
+from sensor_msgs.msg import PointCloud2
+from test_bag import rosbags_read, straight_run
+
+from msg_adapters.stamps import from_time
+from superhelix_ros.bag import open_bag, repair
+from superhelix_ros.bag.analysis import load, plot, summarize
+from superhelix_ros.monitor import TopicMonitor
+from superhelix_ros.node import SwimmerNode
+from superhelix_ros.player import BagPlayer
+from superhelix_ros.qos import CLOUD_QOS, STATE_QOS
+from superhelix_ros.recorder import BagRecorder
+
+
+@pytest.fixture
+def graph():
+    g = Graph()
+    yield g
+    g.close()
+
+
+def test_bag_recorded_by_the_node_decodes_everything_and_matches_the_core(graph, tmp_path):
+    path = tmp_path / "run.mcap"
+    swimmer = graph.spin(SwimmerNode(context=graph.context, parameter_overrides=[
+        Parameter("bag_path", value=str(path)), Parameter("real_time_factor", value=4.0),
+        Parameter("publish_clock", value=True)]))
+    time.sleep(3.0)
+    swimmer.close()  # finishes the bag; what was published is what was recorded
+    published = dict(swimmer.published)
+    decoded = rosbags_read(path)
+    assert {t: len(v) for t, v in decoded.items()} == published
+    assert set(published) >= {"/swimmer/pose", "/swimmer/twist", "/swimmer/odom", "/clock",
+                              "/swimmer/flagellum", "/swimmer/marker", "/swimmer/path"}
+    data = load(path)
+    assert data.run["species"] == "culicoides_melleus"
+    assert data.run["gait"]["R"] == swimmer._prepared.gait.R
+    u = np.array(summarize(data)["mean_lab_velocity"])
+    target = swimmer._prepared.mean_velocity_si
+    assert np.linalg.norm(u - target) < 0.03 * np.linalg.norm(target)
+    assert plot(data, tmp_path / "run.png").stat().st_size > 10_000
+
+
+def test_kill_9_loses_at_most_the_last_second_and_repair_makes_it_readable(graph, tmp_path):
+    path = tmp_path / "killed.mcap"
+    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
+    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros.node", "--bag", str(path)],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, STATE_QOS)},
+                                      context=graph.context))
+        assert mon.wait_for("/swimmer/pose", 20, timeout=30)
+        time.sleep(3.0)
+        os.killpg(proc.pid, signal.SIGKILL)
+        killed = time.monotonic()
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    received = mon.received["/swimmer/pose"]
+    old = [from_time(m.header.stamp) for m, t in zip(received.messages, received.arrivals,
+                                                      strict=True) if t < killed - 1.2]
+    assert len(old) > 200
+    bag = open_bag(path)
+    assert not bag.complete
+    stamps = {from_time(deserialize_message(m.data, PoseStamped).header.stamp)
+              for m in bag.messages(["/swimmer/pose"])}
+    assert set(old) <= stamps
+    repair(path)
+    assert len(rosbags_read(path)["/swimmer/pose"]) == len(stamps)
+
+
+def _replay(graph: Graph, bag: Path, rate: float) -> TopicMonitor:
+    mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, STATE_QOS),
+                                   "/swimmer/flagellum": (PointCloud2, CLOUD_QOS)},
+                                  raw=True, context=graph.context))
+    player = BagPlayer(str(bag), rate=rate, context=graph.context)
+    assert graph.until(lambda: player.count_subscribers("/swimmer/pose") > 0 and
+                       player.count_subscribers("/swimmer/flagellum") > 0)
+    time.sleep(0.5)
+    thread = threading.Thread(target=player.play, args=(threading.Event(),))
+    thread.start()
+    thread.join(30)
+    time.sleep(0.3)
+    player.destroy_node()
+    return mon
+
+
+@pytest.mark.parametrize("rate", [1.0, 4.0])
+def test_replay_publishes_the_same_bytes_in_order_at_the_recorded_timing(graph, tmp_path,
+                                                                        rate):
+    bag = straight_run(tmp_path / "run.mcap", n=200, rate=100.0)
+    recorded = {t: [m.data for m in open_bag(bag).messages([t])]
+                for t in ("/swimmer/pose", "/swimmer/flagellum")}
+    mon = _replay(graph, bag, rate)
+    for topic, data in recorded.items():
+        assert [bytes(b) for b in mon.received[topic].messages] == data, topic
+    arrivals = np.array(mon.received["/swimmer/pose"].arrivals)
+    span = arrivals[-1] - arrivals[0]
+    assert span == pytest.approx(1.99 / rate, rel=0.05)
+    gaps = np.diff(arrivals)
+    assert np.median(gaps) == pytest.approx(0.01 / rate, rel=0.05)
+
+
+def test_bag_recorder_records_graph_topics_without_drops(graph, tmp_path):
+    reference = tmp_path / "reference.mcap"
+    recorded = tmp_path / "recorded"
+    swimmer = graph.spin(SwimmerNode(context=graph.context, parameter_overrides=[
+        Parameter("bag_path", value=str(reference))]))
+    recorder = graph.spin(BagRecorder(str(recorded), ["/swimmer/pose", "/swimmer/flagellum",
+                                                      "/swimmer/odom"], context=graph.context))
+    assert graph.until(lambda: len(recorder._subs) == 3, timeout=10)
+    time.sleep(3.0)
+    recorder.close()
+    swimmer.close()
+    got = rosbags_read(recorded)
+    ref = rosbags_read(reference)
+    for topic in ("/swimmer/pose", "/swimmer/flagellum", "/swimmer/odom"):
+        stamps = [from_time(m.header.stamp) for m in got[topic]]
+        assert len(stamps) > 20
+        expected = [from_time(m.header.stamp) for m in ref[topic]
+                    if stamps[0] <= from_time(m.header.stamp) <= stamps[-1]]
+        assert stamps == expected, topic
+    info = open_bag(recorded).topics["/swimmer/flagellum"]["metadata"]["offered_qos_profiles"]
+    assert "best_effort" in info
+
+
+def test_unwritable_bag_path_is_reported_and_the_node_keeps_publishing(graph, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, STATE_QOS)},
+                                  context=graph.context))
+    swimmer = graph.spin(SwimmerNode(context=graph.context, parameter_overrides=[
+        Parameter("bag_path", value=str(blocker / "run.mcap"))]))
+    assert "cannot record to" in swimmer.bag_error and swimmer.bag is None
+    assert mon.wait_for("/swimmer/pose", 100, timeout=10)
+
+
+def test_replay_command_rejects_bad_input_with_one_line(tmp_path):
+    bad = tmp_path / "bad.mcap"
+    bad.write_text("nope")
+    for args in ([str(bad)], [str(tmp_path / "missing.mcap")],
+                 [str(straight_run(tmp_path / "ok.mcap", n=5)), "--rate", "0"]):
+        out = subprocess.run([sys.executable, "-m", "superhelix_ros", "replay", *args],
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2, out.stderr
+        assert out.stderr.strip().startswith("superhelix replay: error: ")
+        assert "Traceback" not in out.stderr
