@@ -37,7 +37,9 @@ setup(
         "diagnostics": ["ros-diagnostic-msgs"],
         # superhelix analyze --plot, superhelix figures
         "plot": ["matplotlib"],
-        "test": ["pytest", "rosbags", "ruff", "matplotlib"],
+        # superhelix sweep/figures --scheduler tcp://host:port
+        "dask": ["distributed"],
+        "test": ["pytest", "rosbags", "ruff", "matplotlib", "distributed"],
     },
     zip_safe=True,
     entry_points={"console_scripts": [

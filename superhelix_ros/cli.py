@@ -1,5 +1,6 @@
 """The ``superhelix`` command line: ``simulate``, ``table``, ``resistance`` (the physics core),
-``analyze`` and ``bag repair`` (bags), ``replay`` and ``record`` (over a ROS graph).
+``sweep`` and ``figures`` (parametric studies), ``analyze`` and ``bag repair`` (bags),
+``replay`` and ``record`` (over a ROS graph).
 
 Bad input (a gait out of range, an unknown species, an unresolvable resolution, a malformed bag)
 is reported as one line on stderr with exit status 2, never a traceback; warnings (a bag read
@@ -34,32 +35,11 @@ from .model import (  # noqa: E402
 from .model.convergence import convergence_report  # noqa: E402
 from .model.gait import parse_chirality  # noqa: E402
 from .model.species import wavelength_factor  # noqa: E402
-from .model.swimming import SwimResult, make_solver  # noqa: E402
+from .model.swimming import SwimResult  # noqa: E402
+from .progress import ProgressBar  # noqa: E402
 from .simulation.config import GAIT_FIELDS  # noqa: E402
 
 CHIRALITY_LABEL = {1: "same", -1: "opposite"}
-
-
-class ProgressBar:
-    """A one-line text progress bar on stderr."""
-
-    def __init__(self, total: float, width: int = 30, stream=sys.stderr) -> None:
-        self.total, self.width, self.stream = total, width, stream
-        self.start = time.perf_counter()
-
-    def update(self, done: float, label: str = "") -> None:
-        """Redraw at ``done`` of ``total`` units of work."""
-        frac = min(1.0, done / self.total) if self.total else 1.0
-        fill = int(round(frac * self.width))
-        elapsed = time.perf_counter() - self.start
-        self.stream.write(f"\r[{'#' * fill}{'.' * (self.width - fill)}] {frac * 100:5.1f}% "
-                          f"{elapsed:5.1f}s {label:<28.28s}")
-        self.stream.flush()
-
-    def close(self) -> None:
-        """End the bar's line."""
-        self.stream.write("\n")
-        self.stream.flush()
 
 
 def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float | None]:
@@ -122,7 +102,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print("gait         " + "  ".join(f"{k}={getattr(gait, k):.5g}" for k in GAIT_FIELDS))
     print(f"length       L' = {gait.param_length:.5g}   L = {result.L:.5g}   "
           f"eps = {result.eps:.4e}   c0 = {result.c0:.5g}")
-    solver = make_solver(gait, args.model, result.resolution)
+    solver = result.solver
     res = result.resolution
     print(f"resolution   model {args.model}: modes M = {res.modes}, {solver.disc.panels} panels x "
           f"{res.order} = {solver.disc.size} nodes, {res.time_samples} time samples/period")
@@ -283,6 +263,94 @@ def cmd_repair(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fixed_values(items: list[str]) -> dict[str, float]:
+    from .studies.grid import parse_axis
+
+    fixed = {}
+    for item in items:
+        name, values = parse_axis(item)
+        if len(values) != 1:
+            raise SuperhelixError(f"--set {item!r} must give one value")
+        fixed[name] = values[0]
+    return fixed
+
+
+def _chiralities(text: str) -> tuple[str, ...]:
+    if text == "both":
+        return ("same", "opposite")
+    return tuple(CHIRALITY_LABEL[parse_chirality(c)] for c in text.split(","))
+
+
+def _models(text: str) -> tuple[str, ...]:
+    models = tuple(m.strip() for m in text.split(","))
+    bad = [m for m in models if m not in ("sbt", "rft")]
+    if bad:
+        raise SuperhelixError(f"--model {text!r}: {', '.join(bad)} not known: allowed sbt, rft")
+    return models
+
+
+def _scheduler(args: argparse.Namespace) -> str:
+    return args.scheduler or ("serial" if args.workers == 1 else "local")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``superhelix sweep``: a resumable grid of gaits into a CSV file."""
+    from .studies import ResultStore, expand, parse_axis, run_sweep
+
+    if args.species:
+        get_species(args.species)
+    axes = [parse_axis(g) for g in args.grid]
+    points = expand(axes, _fixed_values(args.set), args.species, _chiralities(args.chirality),
+                    _models(args.model))
+    store = ResultStore(args.out)
+    if store.skipped:
+        print(f"superhelix: warning: skipped {store.skipped} torn or malformed lines of "
+              f"{args.out}", file=sys.stderr)
+    if args.retry_failed:
+        store.forget_failed()
+    bar = ProgressBar(len(points))
+    try:
+        rows = run_sweep(points, store, _scheduler(args), args.workers, not args.no_convergence,
+                         lambda done, total: bar.update(done, f"{done}/{total} points"))
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"superhelix: interrupted: {len(store.done)} of {len(points)} points are in "
+              f"{args.out}; run the same command again to finish", file=sys.stderr)
+        return 130
+    bar.close()
+    failed = [r for r in rows if r["status"] != "ok"]
+    print(f"{len(rows)} points in {args.out} ({len(failed)} failed)")
+    for row in failed[:5]:
+        print(f"  failed: {row['chirality']} {row['model']} "
+              + " ".join(f"{k}={row[k]:g}" for k in GAIT_FIELDS if row.get(k) is not None)
+              + f": {row['error']}")
+    return 0
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    """``superhelix figures``: the paper's figures and their data."""
+    from .studies.figures import make_figures
+
+    bar = {"name": None, "bar": None}
+
+    def progress(name: str, done: int, total: int) -> None:
+        if bar["name"] != name:
+            if bar["bar"] is not None:
+                bar["bar"].close()
+            bar["name"], bar["bar"] = name, ProgressBar(total)
+        bar["bar"].update(done, f"{name} {done}/{total}")
+
+    try:
+        paths = make_figures(args.out, args.reduced, args.only, _scheduler(args), args.workers,
+                             progress)
+    finally:
+        if bar["bar"] is not None:
+            bar["bar"].close()
+    for path in paths:
+        print(f"wrote {path} (data {path.with_suffix('.csv')})")
+    return 0
+
+
 def _delegate(args: argparse.Namespace) -> int:
     """``replay`` and ``record`` run the ROS executables' own entry points."""
     if args.command == "replay":
@@ -328,6 +396,28 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("bag")
     rep.add_argument("-o", "--output", help="write here instead of replacing the file")
     rep.set_defaults(func=cmd_repair)
+    swp = sub.add_parser("sweep", help="resumable grid of gaits into a CSV file")
+    swp.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:COUNT",
+                     help="a gridded parameter (R K r c N a eps), or NAME=V1,V2,...")
+    swp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="a fixed parameter")
+    swp.add_argument("--species", help="preset for the fields not gridded or set")
+    swp.add_argument("--chirality", default="same", help="same, opposite or both")
+    swp.add_argument("--model", default="sbt", help="sbt, rft or sbt,rft")
+    swp.add_argument("--out", default="sweep.csv", help="results file (resumable)")
+    swp.add_argument("--no-convergence", action="store_true",
+                     help="skip the coarser solve that estimates the error of each row")
+    swp.add_argument("--retry-failed", action="store_true", help="recompute failed rows")
+    fig = sub.add_parser("figures", help="the paper's figures (PNG) and their data (CSV)")
+    fig.add_argument("--out", default="figures", help="directory")
+    fig.add_argument("--reduced", action="store_true", help="coarse grids (a quick check)")
+    fig.add_argument("--only", nargs="+", metavar="NAME", help="some figures only")
+    for p in (swp, fig):
+        p.add_argument("--workers", type=int, help="local processes (default: all cores; 1: "
+                                                    "serial)")
+        p.add_argument("--scheduler", help="serial, local, or a Dask scheduler tcp://host:port")
+    swp.set_defaults(func=cmd_sweep)
+    fig.set_defaults(func=cmd_figures)
     for name, text in (("replay", "republish a bag on its topics (see bag_player --help)"),
                        ("record", "record topics of the graph (see bag_recorder --help)")):
         p = sub.add_parser(name, help=text, add_help=False)

@@ -6,11 +6,12 @@ installed; ``/tf`` when ``tf2_msgs`` is. Services ``~/pause`` (SetBool), ``~/res
 ``~/step`` (Trigger). Every parameter of :data:`superhelix_ros.simulation.config.PARAMETERS` is
 declared with its range and can be changed live through the standard parameter services.
 
-The loop runs on the steady clock: tick k is the timer call scheduled at
-``anchor + k / publish_rate`` (read from the timer itself, so a late callback still knows which
-tick it is) and publishes the state at exactly ``t_anchor + k · real_time_factor /
-publish_rate`` simulation time. When the timer had to drop calls (more than a period late), the
-next call publishes only the newest state and the dropped ticks are counted as overruns. Gait
+The real-time loop is a thread of its own on the steady clock (``time.monotonic``): tick k is
+due at ``anchor + k / publish_rate`` and publishes the state at exactly ``t_anchor + k ·
+real_time_factor / publish_rate`` simulation time. When the loop falls more than a tick behind,
+it publishes only the newest due state and counts the skipped ticks as overruns. The executor
+(spun by the caller) serves parameters, services and diagnostics; shared state is guarded by
+one lock. Gait
 changes are solved in a worker thread and swapped in at a tick, keeping time, position and
 orientation. With ``bag_path`` (or ``--bag``) every published message is also recorded.
 """
@@ -111,6 +112,11 @@ class SwimmerNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("swimmer", **node_kwargs)
         self._declare_parameters()
+        unknown = sorted(set(self._parameter_overrides) - set(PARAMETERS)
+                         - {"use_sim_time", "start_type_description_service"})
+        if unknown:
+            self.get_logger().warning(f"ignoring unknown parameters {', '.join(unknown)}: "
+                                      f"allowed {', '.join(PARAMETERS)}")
         self.config: SwimmerConfig = validate(self._values())
         if self.config.dimensionless:
             self.get_logger().warning(
@@ -131,6 +137,8 @@ class SwimmerNode(Node):
         self._generation = 0
         self._solve_lock = threading.Lock()
         self._candidate: SwimmerConfig = self.config
+        #: what the running or the requested gait solves: a change to anything else is no solve
+        self._target_key = self.config.solve_key
         self._requested_at = 0.0
         self._closed = False
         self._rates = _Rates()
@@ -151,9 +159,14 @@ class SwimmerNode(Node):
         self.add_pre_set_parameters_callback(self._pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
-        self._tick_timer = None
         self._diag_timer = None
+        self._revert_to: SwimmerConfig | None = None
+        self._housekeeping = self.create_timer(0.1, self._on_housekeeping, clock=self._steady)
         self._start_timers()
+        self._anchor()
+        self._ticker = threading.Thread(target=self._tick_loop, name="swimmer-ticks",
+                                        daemon=True)
+        self._ticker.start()
 
     # ------------------------------------------------------------------ parameters
     def _declare_parameters(self) -> None:
@@ -196,10 +209,19 @@ class SwimmerNode(Node):
         return SetParametersResult(successful=True)
 
     def _post_set(self, params: list[Parameter]) -> None:
-        old, new = self.config, self._candidate
+        with self._publishing:
+            self._apply(self._candidate)
+
+    def _apply(self, new: SwimmerConfig) -> None:
+        old = self.config
         self.config = new
         self._apply_run_settings(old, new)
-        if new.solve_key != self._prepared.config.solve_key or self._pending is not None:
+        if new.solve_key == self._target_key:
+            return
+        if new.solve_key == self._prepared.config.solve_key:  # back to the running gait
+            self._generation += 1  # drops the solve in flight
+            self._target_key = new.solve_key
+        else:
             self._request_gait(new)
 
     def _apply_run_settings(self, old: SwimmerConfig, new: SwimmerConfig) -> None:
@@ -213,8 +235,7 @@ class SwimmerNode(Node):
         if run.publish_clock != old.run.publish_clock and run.publish_clock:
             self._clock_pub = self._clock_pub or self.create_publisher(ClockMsg, "/clock",
                                                                        CLOCK_QOS)
-        if (run.publish_rate, run.diagnostics_rate) != (old.run.publish_rate,
-                                                        old.run.diagnostics_rate):
+        if run.diagnostics_rate != old.run.diagnostics_rate:
             self._start_timers()
         if run.bag_path != old.run.bag_path:
             self._stop_recording(wait=False)
@@ -223,6 +244,7 @@ class SwimmerNode(Node):
     # ------------------------------------------------------------------ gait changes
     def _request_gait(self, config: SwimmerConfig) -> None:
         """Prepare the gait off the publishing path; the newest request wins."""
+        self._target_key = config.solve_key
         self._generation += 1
         generation = self._generation
         requested = time.monotonic()
@@ -252,7 +274,8 @@ class SwimmerNode(Node):
         if prepared is None:
             self.gait_error = error
             self.get_logger().error(f"gait change failed, keeping the running gait ({error})")
-            self._revert_parameters(self._prepared.config)
+            self._target_key = self._prepared.config.solve_key
+            self._revert_to = self._prepared.config  # done by the executor (housekeeping)
             return
         self.gait_error = ""
         self._prepared = prepared
@@ -264,6 +287,12 @@ class SwimmerNode(Node):
             self.bag.add_metadata(f"{METADATA_NAME}.gait_change", self._run_record(prepared))
         self.get_logger().info(f"gait changed in {latency:.2f} s (solve {prepared.prepare_time:.2f}"
                                f" s): {self._describe(prepared)}")
+
+    def _on_housekeeping(self) -> None:
+        """Executor-side chores of the tick thread: revert the parameters of a failed gait."""
+        config, self._revert_to = self._revert_to, None
+        if config is not None:
+            self._revert_parameters(config)
 
     def _revert_parameters(self, config: SwimmerConfig) -> None:
         keys = ("species", "chirality", *GAIT_FIELDS, "model", "modes", "panels", "time_samples",
@@ -298,27 +327,15 @@ class SwimmerNode(Node):
                         if TFMessage is not None else None)
 
     def _start_timers(self) -> None:
-        for timer in (self._tick_timer, self._diag_timer):
-            if timer is not None:
-                self.destroy_timer(timer)
-        run = self.config.run
-        self._tick_timer = self.create_timer(1.0 / run.publish_rate, self._on_tick,
-                                             clock=self._steady)
-        self._diag_timer = self.create_timer(1.0 / run.diagnostics_rate, self._on_diagnostics,
-                                             clock=self._steady)
-        self._anchor()
-
-    def _scheduled(self) -> float:
-        """Steady time (s) at which the timer's latest due call was scheduled: the next call
-        minus one period (exact whatever the callback's own lateness)."""
-        period = 1.0 / self.config.run.publish_rate
-        until = self._tick_timer.time_until_next_call() if self._tick_timer else None
-        return time.monotonic() + (period if until is None else until * 1e-9) - period
+        if self._diag_timer is not None:
+            self.destroy_timer(self._diag_timer)
+        self._diag_timer = self.create_timer(1.0 / self.config.run.diagnostics_rate,
+                                             self._on_diagnostics, clock=self._steady)
 
     def _anchor(self) -> None:
-        """Restart the tick count on the timer's phase: the next call is tick 1, at sim time
-        t + dt."""
-        self._anchor_wall = self._scheduled()
+        """Restart the tick count now: tick k is due k/publish_rate later, at sim time
+        t + k·dt."""
+        self._anchor_wall = time.monotonic()
         self._anchor_sim = self.sim.t
         self._ticks = 0
 
@@ -328,19 +345,31 @@ class SwimmerNode(Node):
         run = self.config.run
         return run.real_time_factor / run.publish_rate
 
-    def _on_tick(self) -> None:
-        with self._publishing:
-            self._tick()
+    def _tick_loop(self) -> None:
+        """The real-time loop (its own thread, steady clock): sleep until the next tick is due,
+        then advance and publish under the lock. The executor thread only serves parameters,
+        services and diagnostics, so a tick costs no executor round trip."""
+        while not self._closed:
+            with self._publishing:
+                due_at = self._anchor_wall + (self._ticks + 1) / self.config.run.publish_rate
+                idle = self.paused
+                if idle:
+                    self._take_pending()
+            wait = 0.02 if idle else due_at - time.monotonic()
+            if wait > 0:
+                time.sleep(min(wait, 0.05))
+                continue
+            with self._publishing:
+                if not (self._closed or self.paused):
+                    self._tick()
 
     def _tick(self) -> None:
         start = time.perf_counter()
         self._take_pending()
-        if self.paused or self._closed:
-            return
         rate = self.config.run.publish_rate
-        due = round((self._scheduled() - self._anchor_wall) * rate)
-        if due <= self._ticks:
-            return
+        # the newest due tick; more than one means the loop fell behind: those are overruns
+        due = max(self._ticks + 1,
+                  math.floor((time.monotonic() - self._anchor_wall) * rate + 1e-9))
         skipped = due - self._ticks - 1
         self.overruns += skipped
         self._rates.overruns += skipped
@@ -453,7 +482,7 @@ class SwimmerNode(Node):
             "resolution": json.dumps(cfg.resolution.as_dict()),
             "scales": json.dumps({"length_m": cfg.scales.length, "time_s": cfg.scales.time}),
             "dimensionless": json.dumps(cfg.dimensionless),
-            "parameters": json.dumps(dict(cfg.values)),
+            "parameters": json.dumps(dict(self.config.values)),
             "mean_velocity": json.dumps(prepared.mean_velocity_si.tolist()),
             "U_tilde": json.dumps(res.U_tilde),
             "eta": json.dumps(res.eta),
@@ -497,9 +526,13 @@ class SwimmerNode(Node):
 
     # ------------------------------------------------------------------ services
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response):
-        if request.data and not self.paused:
+        with self._publishing:
+            return self._pause(request.data, response)
+
+    def _pause(self, pause: bool, response: SetBool.Response) -> SetBool.Response:
+        if pause and not self.paused:
             self.paused = True
-        elif not request.data and self.paused:
+        elif not pause and self.paused:
             self.paused = False
             self._anchor()
         response.success = True
@@ -540,8 +573,10 @@ class SwimmerNode(Node):
         """Stop timers and the solver thread's hand-over, finish the bag; idempotent."""
         self._closed = True
         self._generation += 1
+        if self._ticker is not threading.current_thread():
+            self._ticker.join(timeout=5)
         with self._publishing:
-            for timer in (self._tick_timer, self._diag_timer):
+            for timer in (self._diag_timer, self._housekeeping):
                 if timer is not None:
                     timer.cancel()
             self._stop_recording()

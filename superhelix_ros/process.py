@@ -29,9 +29,14 @@ StartupError = (SuperhelixError, rclpy.exceptions.ParameterException, OSError)
 
 def parse_args(parser: argparse.ArgumentParser, argv: list[str] | None) -> tuple[
         argparse.Namespace, list[str]]:
-    """Parse the non-ROS arguments; returns them and the full argv for ``rclpy.init``."""
+    """Parse the non-ROS arguments; returns them and the full argv for ``rclpy.init``. Bad ROS
+    arguments (e.g. a params file that does not parse) exit 2 with one line."""
     argv = list(sys.argv if argv is None else argv)
-    return parser.parse_args(remove_ros_args(argv)[1:]), argv
+    try:
+        own = remove_ros_args(argv)[1:]
+    except Exception as err:  # noqa: BLE001 - rclpy raises RCLInvalidROSArgsError
+        raise SystemExit(fail(parser.prog, str(err).split(", at /")[0])) from None
+    return parser.parse_args(own), argv
 
 
 def fail(prog: str, message: object) -> int:

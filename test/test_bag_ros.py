@@ -163,3 +163,21 @@ def test_replay_command_rejects_bad_input_with_one_line(tmp_path):
         assert out.returncode == 2, out.stderr
         assert out.stderr.strip().startswith("superhelix replay: error: ")
         assert "Traceback" not in out.stderr
+
+
+def test_bag_path_changes_live_and_an_empty_path_finishes_the_file(graph, tmp_path):
+    from rclpy.parameter_client import AsyncParameterClient
+
+    swimmer = graph.spin(SwimmerNode(context=graph.context))
+    mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, STATE_QOS)},
+                                  context=graph.context))
+    client = AsyncParameterClient(mon, "swimmer")
+    assert client.wait_for_services(10.0)
+    path = tmp_path / "live.mcap"
+    (res,) = graph.wait(client.set_parameters([Parameter("bag_path", value=str(path))])).results
+    assert res.successful and graph.until(lambda: swimmer.bag is not None)
+    time.sleep(1.0)
+    (res,) = graph.wait(client.set_parameters([Parameter("bag_path", value="")])).results
+    assert res.successful and swimmer.bag is None
+    assert graph.until(lambda: open_bag(path).complete, timeout=10)
+    assert len(rosbags_read(path)["/swimmer/pose"]) > 100

@@ -313,3 +313,20 @@ def test_run_settings_change_live_without_a_new_solve(graph):
     stamps = [stamp(p) for p in mon.received["/swimmer/pose"].since(t0)]
     assert np.allclose(np.diff(stamps), 2.0 / 50, atol=1e-8)
     assert swimmer._prepared is prepared and swimmer.gait_changes == 0
+
+
+@pytest.mark.parametrize("text, words", [
+    ("swimmer:\n  ros__parameters:\n    species: [oops\n", "Couldn't parse params file"),
+    ("swimmer:\n  ros__parameters:\n    R: 5\n", "expecting type 'DOUBLE'"),
+    ("swimmer:\n  ros__parameters:\n    a: 0.9\n    species: custom\n", "eps"),
+])
+def test_malformed_params_file_exits_2_with_one_line(tmp_path, text, words):
+    params = tmp_path / "params.yaml"
+    params.write_text(text)
+    out = subprocess.run([sys.executable, "-m", "superhelix_ros.node", "--ros-args",
+                          "--params-file", str(params)], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 2, out.stderr
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert lines[-1].startswith("swimmer_node: error: ") and words in lines[-1], out.stderr
+    assert "Traceback" not in out.stderr

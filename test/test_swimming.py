@@ -19,6 +19,7 @@ from superhelix_ros.model import (
     preset,
     swim,
 )
+from superhelix_ros.model.asymptotics import small_amplitude_speed
 from superhelix_ros.model.geometry import Superhelix
 from superhelix_ros.model.kinematics import (
     magnus_step,
@@ -174,25 +175,13 @@ def test_time_samples_needed_for_c0(culicoides_same):
     assert err[3] < 1e-3 and err[4] < 1e-5 and err[2] > err[3]
 
 
-def asymptotic_speed(R, K, r, N, chi, c0):
-    """model.md §5.5 small-r formula (L = L' = 2πN/(αK), ξ = ξ⊥/ξ∥)."""
-    xi = 2 * c0 / (2 + c0)
-    L = 2 * math.pi * N * math.sqrt(1 + (R * K) ** 2) / K
-    rk2 = (R * K) ** 2
-    return R * R * r * r / (2 * L * L * (1 + rk2) ** 1.5) * (
-        (2 - 2 * L * L) * (xi - 1)
-        + rk2 * (2 * (xi - 1 + chi * K) - L * L * (2 * xi - 2 + chi * K))
-        - 2 * (xi - 1 + rk2 * (xi - 1 + chi * K)) * math.cos(L)
-    )
-
-
 @pytest.mark.parametrize("R, K, N", [(1.5, 0.16, 3), (3.0, 0.3, 2), (5.0, 0.2, 2), (8.0, 0.36, 4)])
 @pytest.mark.parametrize("chi", [1, -1])
 def test_rft_matches_small_amplitude_asymptotics(R, K, N, chi):
     g = Gait(R=R, K=K, r=0.01, c=0, N=N, a=1.0, chirality=chi)
     g = g.replace(a=1e-3 * g.length)  # ε = 1e-3
     res = swim(g, "rft")
-    formula = asymptotic_speed(R, K, 0.01, N, chi, res.c0)
+    formula = small_amplitude_speed(R, K, 0.01, N, chi, res.c0)
     # the formula is the body-frame period mean of U_z (model.md §4)
     assert rel(res.Ub_mean[2], formula) < 0.02
     assert rel(res.U_tilde, abs(formula)) < 0.02

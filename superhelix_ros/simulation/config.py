@@ -119,13 +119,13 @@ PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
     ParamSpec("path_rate", 10.0, "trail (nav_msgs/Path) rate (0: off)", 0.0, 200.0, unit="Hz"),
     ParamSpec("path_length", 500, "poses kept in the trail (one per path message)", 0, 100000),
     ParamSpec("real_time_factor", 1.0, "simulated seconds per wall-clock second", 1e-3, 1e3),
-    ParamSpec("steps_per_period", 16, "smallest number of integration steps per beat period "
+    ParamSpec("steps_per_period", 8, "smallest number of integration steps per beat period "
               "(sub-steps per tick as needed)", 4, 4096),
     ParamSpec("publish_clock", False, "publish simulation time on /clock"),
     ParamSpec("world_frame", "odom", "world-fixed frame (REP-105)"),
     ParamSpec("body_frame", "base_link", "body frame (REP-105)"),
     ParamSpec("cloud_stride", 1, "publish every n-th quadrature node in the cloud", 1, 100),
-    ParamSpec("marker_points", 200, "points of the LINE_STRIP marker", 2, 5000),
+    ParamSpec("marker_points", 100, "points of the LINE_STRIP marker", 2, 5000),
     ParamSpec("diagnostics_rate", 1.0, "/diagnostics rate", 0.1, 10.0, unit="Hz"),
     ParamSpec("bag_path", "", "record every published message to this MCAP file (.mcap) or "
               "rosbag2 directory ('' = off)"),

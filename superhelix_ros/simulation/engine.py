@@ -96,11 +96,11 @@ class Simulation:
 
     :meth:`advance` moves the state by ``dt`` seconds in ``ceil(dt / h)`` equal Magnus steps,
     ``h = period / steps_per_period``; every call lands exactly on ``t + dt``. The period
-    screw is resolved to ~1e-9 relative with 16 steps per period (the body twist has only a few
-    harmonics), hence that default.
+    screw is resolved to ~1e-7 relative with 8 steps per period and positions within a period
+    to ~1e-6 (the body twist has only a few harmonics), hence that default.
     """
 
-    def __init__(self, prepared: PreparedGait, steps_per_period: int = 16) -> None:
+    def __init__(self, prepared: PreparedGait, steps_per_period: int = 8) -> None:
         self.prepared = prepared
         self.steps_per_period = steps_per_period
         self.t = 0.0

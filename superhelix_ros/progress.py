@@ -1,0 +1,31 @@
+"""A one-line text progress bar with elapsed time and ETA, on stderr."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+__all__ = ["ProgressBar"]
+
+
+class ProgressBar:
+    """``[#####.....]  42.0%  12.3s  ETA 17s  label``; ETA from the mean rate so far."""
+
+    def __init__(self, total: float, width: int = 30, stream=sys.stderr) -> None:
+        self.total, self.width, self.stream = total, width, stream
+        self.start = time.perf_counter()
+
+    def update(self, done: float, label: str = "") -> None:
+        """Redraw at ``done`` of ``total`` units of work."""
+        frac = min(1.0, done / self.total) if self.total else 1.0
+        fill = int(round(frac * self.width))
+        elapsed = time.perf_counter() - self.start
+        eta = f"ETA {elapsed * (1 - frac) / frac:5.0f}s" if 0 < frac < 1 else " " * 9
+        self.stream.write(f"\r[{'#' * fill}{'.' * (self.width - fill)}] {frac * 100:5.1f}% "
+                          f"{elapsed:6.1f}s {eta} {label:<28.28s}")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the bar's line."""
+        self.stream.write("\n")
+        self.stream.flush()

@@ -1,0 +1,256 @@
+"""The paper's figures (model.md §5–6) from sweeps this module runs or reuses.
+
+Each figure ``NAME.png`` is written with its data beside it, ``NAME.csv`` (for a sweep, the
+resumable results file itself: a rerun reuses every finished point). ``reduced`` uses coarse
+grids (a quick check; the solver resolution is the default either way).
+
+* ``species``: Ũ± and η± of every preset (SBT) with the measured V = V_sperm / c_m;
+* ``kinematics``: Culicoides (same chirality) body- and lab-frame velocities over one period
+  for c = 0 and c = 0.4 (the lab frame does not depend on c, the body frame does);
+* ``rr_maps``: R–r maps (K = 0.16, a = 0.28, N = 3, no correction) of the body-frame speed
+  |⟨U_b⟩|, Ũ and ⟨U_z⟩ with the ⟨U_z⟩ = 0 contour, both chiralities;
+* ``sbt_vs_rft``: Culicoides and Tenebrio presets, r from 0 to 0.5, Ũ and ⟨U_z⟩ by SBT and RFT;
+* ``asymptotics``: Ũ/r² over (R, K) at r = 0.01, ε = 1e-3 (N = 2): the small-amplitude formula,
+  RFT and SBT.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..model.asymptotics import small_amplitude_speed
+from ..model.errors import SuperhelixError
+from ..model.kinematics import Pose, magnus_step, quat_to_matrix
+from ..model.species import SPECIES, preset
+from ..model.swimming import PERIOD, Swimmer, swim
+from .grid import expand, parse_axis
+from .runner import run_sweep
+from .store import ResultStore
+
+__all__ = ["FIGURES", "make_figures"]
+
+FIGURES = ("species", "kinematics", "rr_maps", "sbt_vs_rft", "asymptotics")
+CHIRALITIES = ("same", "opposite")
+
+
+def _plt():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise SuperhelixError("figures need matplotlib: pip install 'superhelix_ros[plot]'"
+                              ) from None
+    return plt
+
+
+class _Context:
+    def __init__(self, out: Path, reduced: bool, scheduler: str, workers: int | None,
+                 progress: Callable[[str, int, int], None] | None) -> None:
+        self.out, self.reduced, self.scheduler, self.workers = out, reduced, scheduler, workers
+        self.progress = progress
+
+    def sweep(self, name: str, points: list[dict]) -> list[dict[str, Any]]:
+        store = ResultStore(self.out / f"{name}.csv")
+        report = None if self.progress is None else (
+            lambda done, total: self.progress(name, done, total))
+        rows = run_sweep(points, store, self.scheduler, self.workers, convergence=False,
+                         progress=report)
+        failed = [r for r in rows if r["status"] != "ok"]
+        if failed:
+            raise SuperhelixError(f"figure {name}: {len(failed)} points failed, e.g. "
+                                  f"{failed[0]['error']} (see {store.path})")
+        return rows
+
+    def save(self, fig, name: str) -> Path:
+        path = self.out / f"{name}.png"
+        fig.savefig(path, dpi=110)
+        _plt().close(fig)
+        return path
+
+
+def _species(ctx: _Context) -> Path:
+    points = [p for name in SPECIES
+              for p in expand([], species=name, chiralities=CHIRALITIES, models=("sbt",))]
+    rows = ctx.sweep("species", points)
+    plt = _plt()
+    names = list(SPECIES)
+    by = {(r["species"], r["chirality"]): r for r in rows}
+    x = np.arange(len(names))
+    fig, (ax_u, ax_e) = plt.subplots(1, 2, figsize=(13, 4.6))
+    for i, chi in enumerate(CHIRALITIES):
+        sign = "+" if chi == "same" else "−"
+        ax_u.bar(x + (i - 0.5) * 0.38, [by[(n, chi)]["U_tilde"] for n in names], 0.38,
+                 label=f"Ũ{sign} ({chi})")
+        ax_e.bar(x + (i - 0.5) * 0.38, [100 * by[(n, chi)]["eta"] for n in names], 0.38,
+                 label=f"η{sign} ({chi})")
+    measured = [(i, SPECIES[n].V) for i, n in enumerate(names) if SPECIES[n].V is not None]
+    ax_u.plot([m[0] for m in measured], [m[1] for m in measured], "k*", ms=11,
+              label="measured V")
+    for ax, label in ((ax_u, "Ũ (units of c_m)"), (ax_e, "η (%)")):
+        ax.set_xticks(x, [SPECIES[n].latin.replace(" ", "\n", 1) for n in names], fontsize=8)
+        ax.set_ylabel(label)
+        ax.legend()
+    fig.suptitle("Species presets, SBT (2-D → 3-D minor wavelength applied)")
+    fig.tight_layout()
+    return ctx.save(fig, "species")
+
+
+def _kinematics(ctx: _Context) -> Path:
+    samples = 128
+    t = PERIOD * np.arange(samples + 1) / samples
+    base = preset("culicoides_melleus", "same")
+    result = swim(base)
+    series: dict[str, np.ndarray] = {"t": t}
+    for c in (0.0, 0.4):
+        swimmer = Swimmer(base.replace(c=c), result.signals)
+        pose, lab, body = Pose.identity(), [], []
+        for i, ti in enumerate(t):
+            u = swimmer.twist(float(ti))[:3]
+            body.append(u)
+            lab.append(quat_to_matrix(pose.q) @ u)
+            if i < samples:
+                pose = magnus_step(pose, swimmer.twist, float(ti), float(t[i + 1] - ti))
+        for frame, values in (("body", body), ("lab", lab)):
+            for k, axis in enumerate("xyz"):
+                series[f"{frame}_U{axis}_c{c:g}"] = np.array(values)[:, k]
+    with open(ctx.out / "kinematics.csv", "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(series)
+        writer.writerows(zip(*(v.tolist() for v in series.values()), strict=True))
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
+    for col, c in enumerate((0.0, 0.4)):
+        for row, frame in enumerate(("body", "lab")):
+            ax = axes[row, col]
+            for axis in "xyz":
+                ax.plot(t / PERIOD, series[f"{frame}_U{axis}_c{c:g}"], label=f"U_{axis}")
+            ax.set_title(f"{frame} frame, c = {c:g}")
+            ax.set_ylabel("U / c_m")
+            ax.legend(loc="upper right", fontsize=8)
+    for ax in axes[1]:
+        ax.set_xlabel("t / period")
+    fig.suptitle("Culicoides melleus (same chirality): velocities over one period")
+    fig.tight_layout()
+    return ctx.save(fig, "kinematics")
+
+
+def _grid_arrays(rows: list[dict], xs: list[float], ys: list[float], xname: str, yname: str,
+                 value: Callable[[dict], float]) -> np.ndarray:
+    index = {(round(r[xname], 9), round(r[yname], 9)): r for r in rows}
+    return np.array([[value(index[(round(x, 9), round(y, 9))]) for x in xs] for y in ys])
+
+
+def _rr_maps(ctx: _Context) -> Path:
+    R = parse_axis("R=1:10:10" if ctx.reduced else "R=1:10:19")
+    r = parse_axis("r=0:0.5:6" if ctx.reduced else "r=0:0.5:11")
+    fixed = {"K": 0.16, "a": 0.28, "N": 3.0, "c": 0.0}
+    rows = ctx.sweep("rr_maps", expand([R, r], fixed, chiralities=CHIRALITIES))
+    plt = _plt()
+    quantities = {"|⟨U_b⟩| (body frame)": lambda q: math.hypot(q["Ub_x"], q["Ub_y"], q["Ub_z"]),
+                  "Ũ": lambda q: q["U_tilde"], "⟨U_z⟩": lambda q: q["Uz_mean"]}
+    fig, axes = plt.subplots(2, 3, figsize=(14, 8))
+    for i, chi in enumerate(CHIRALITIES):
+        sub = [q for q in rows if q["chirality"] == chi]
+        for j, (title, fn) in enumerate(quantities.items()):
+            ax = axes[i, j]
+            Z = _grid_arrays(sub, R[1], r[1], "R", "r", fn)
+            mesh = ax.contourf(R[1], r[1], Z, levels=20, cmap="viridis")
+            fig.colorbar(mesh, ax=ax)
+            if title == "⟨U_z⟩" and Z.min() < 0 < Z.max():
+                ax.contour(R[1], r[1], Z, levels=[0.0], colors="w", linewidths=2)
+            ax.set(title=f"{title}, {chi} chirality", xlabel="R", ylabel="r")
+    fig.suptitle("K = 0.16, a = 0.28, N = 3 (simulation inputs); white: ⟨U_z⟩ = 0")
+    fig.tight_layout()
+    return ctx.save(fig, "rr_maps")
+
+
+def _sbt_vs_rft(ctx: _Context) -> Path:
+    r = parse_axis("r=0:0.5:6" if ctx.reduced else "r=0:0.5:11")
+    species = ("culicoides_melleus", "tenebrio_molitor")
+    points = [p for s in species
+              for p in expand([r], species=s, chiralities=CHIRALITIES, models=("sbt", "rft"))]
+    rows = ctx.sweep("sbt_vs_rft", points)
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
+    for i, s in enumerate(species):
+        for chi, style in zip(CHIRALITIES, ("-", "--"), strict=True):
+            for model, color in (("sbt", "tab:blue"), ("rft", "tab:red")):
+                sub = sorted((q for q in rows if q["species"] == s and q["chirality"] == chi
+                              and q["model"] == model), key=lambda q: q["r"])
+                rs = [q["r"] for q in sub]
+                label = f"{model.upper()} {chi}"
+                axes[0, i].plot(rs, [q["U_tilde"] for q in sub], style, color=color, marker="o",
+                                ms=3, label=label)
+                axes[1, i].plot(rs, [q["Uz_mean"] for q in sub], style, color=color,
+                                marker="o", ms=3, label=label)
+        axes[0, i].set(title=SPECIES[s].latin, ylabel="Ũ")
+        axes[1, i].set(xlabel="r", ylabel="⟨U_z⟩")
+        axes[1, i].axhline(0, color="k", lw=0.6)
+        axes[0, i].legend(fontsize=8)
+    fig.suptitle("Non-local effects: SBT vs RFT, presets with r varied")
+    fig.tight_layout()
+    return ctx.save(fig, "sbt_vs_rft")
+
+
+def _asymptotics(ctx: _Context) -> Path:
+    R = parse_axis("R=0.5:4:4" if ctx.reduced else "R=0.5:4:12")
+    K = parse_axis("K=0.15:0.6:4" if ctx.reduced else "K=0.15:0.6:10")
+    fixed = {"r": 0.01, "N": 2.0, "c": 0.0, "eps": 1e-3}
+    rows = ctx.sweep("asymptotics", expand([R, K], fixed, chiralities=CHIRALITIES,
+                                           models=("sbt", "rft")))
+    plt = _plt()
+    fig, axes = plt.subplots(2, 3, figsize=(14, 8))
+    for i, chi in enumerate(CHIRALITIES):
+        sign = 1 if chi == "same" else -1
+        sbt = [q for q in rows if q["chirality"] == chi and q["model"] == "sbt"]
+        rft = [q for q in rows if q["chirality"] == chi and q["model"] == "rft"]
+
+        def formula(q, sign=sign):
+            c0 = -math.log(q["eps"] ** 2 * math.e)
+            return abs(small_amplitude_speed(q["R"], q["K"], q["r"], q["N"], sign, c0))
+
+        panels = (("small-amplitude formula", rft, formula),
+                  ("RFT", rft, lambda q: q["U_tilde"]), ("SBT", sbt, lambda q: q["U_tilde"]))
+        levels = None
+        for j, (title, sub, fn) in enumerate(panels):
+            Z = _grid_arrays(sub, R[1], K[1], "R", "K", fn) / 0.01**2
+            ax = axes[i, j]
+            levels = levels if levels is not None else np.linspace(0, Z.max() * 1.05, 15)
+            mesh = ax.contourf(R[1], K[1], Z, levels=levels, cmap="magma", extend="max")
+            ax.contour(R[1], K[1], Z, levels=levels[::2], colors="w", linewidths=0.5)
+            fig.colorbar(mesh, ax=ax)
+            ax.set(title=f"{title}, {chi} chirality", xlabel="R", ylabel="K")
+    fig.suptitle("Ũ / r² at r = 0.01, ε = 1e-3, N = 2")
+    fig.tight_layout()
+    return ctx.save(fig, "asymptotics")
+
+
+_MAKERS = {"species": _species, "kinematics": _kinematics, "rr_maps": _rr_maps,
+           "sbt_vs_rft": _sbt_vs_rft, "asymptotics": _asymptotics}
+
+
+def make_figures(out: str | os.PathLike, reduced: bool = False, only: list[str] | None = None,
+                 scheduler: str = "local", workers: int | None = None,
+                 progress: Callable[[str, int, int], None] | None = None) -> list[Path]:
+    """Write the figures (all, or ``only`` these) into ``out``; returns the PNG paths."""
+    names = list(FIGURES) if only is None else only
+    unknown = sorted(set(names) - set(FIGURES))
+    if unknown:
+        raise SuperhelixError(f"figures {', '.join(unknown)} are not known: allowed "
+                              f"{', '.join(FIGURES)}")
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise SuperhelixError(f"cannot create {out}: {err.strerror}") from None
+    ctx = _Context(out, reduced, scheduler, workers, progress)
+    return [_MAKERS[name](ctx) for name in names]

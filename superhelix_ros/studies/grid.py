@@ -1,0 +1,79 @@
+"""Grids of gait parameters: axes from text, their Cartesian product as points, a stable key.
+
+An axis is ``NAME=START:STOP:COUNT`` (COUNT values, both ends included) or ``NAME=V1,V2,…``.
+A point is a plain dict: ``species`` (or None), ``chirality`` ('same'/'opposite'), ``model``,
+the gridded and fixed gait fields (simulation values: no wavelength correction for a field that
+is given), and optionally ``eps`` (fixed slenderness: ``a = eps · L(0)``). Its key is a hash of
+its canonical JSON, so a rerun of the same sweep recognises finished points.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+from ..model.errors import SuperhelixError
+from ..simulation.config import GAIT_FIELDS
+
+__all__ = ["AXES", "parse_axis", "expand", "point_key"]
+
+#: Names that may be gridded or fixed.
+AXES = (*GAIT_FIELDS, "eps")
+
+
+def parse_axis(text: str) -> tuple[str, list[float]]:
+    """``R=1:10:19`` → ("R", [1.0, 1.5, …, 10.0]); ``r=0,0.1`` → ("r", [0.0, 0.1])."""
+    name, sep, spec = text.partition("=")
+    name = name.strip()
+    if not sep or name not in AXES:
+        raise SuperhelixError(f"--grid {text!r} is not NAME=START:STOP:COUNT or NAME=V1,V2,...: "
+                              f"allowed names {', '.join(AXES)}")
+    try:
+        if ":" in spec:
+            start, stop, count = spec.split(":")
+            n = int(count)
+            if n < 1:
+                raise ValueError
+            values = np.linspace(float(start), float(stop), n)
+        else:
+            values = np.array([float(v) for v in spec.split(",")])
+    except ValueError:
+        raise SuperhelixError(f"--grid {text!r}: values must be START:STOP:COUNT (COUNT >= 1) "
+                              "or a comma-separated list of numbers") from None
+    return name, [round(float(v), 12) for v in values]
+
+
+def point_key(point: Mapping[str, Any]) -> str:
+    """16 hex digits identifying a point (inputs only)."""
+    return hashlib.sha1(json.dumps(point, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def expand(axes: Iterable[tuple[str, list[float]]], fixed: Mapping[str, float] | None = None,
+           species: str | None = None, chiralities: Iterable[str] = ("same",),
+           models: Iterable[str] = ("sbt",)) -> list[dict[str, Any]]:
+    """Every combination, in a fixed order (species, chirality, model, then the axes)."""
+    axes = list(axes)
+    names = [n for n, _ in axes]
+    if len(set(names)) != len(names):
+        raise SuperhelixError(f"an axis is given twice: {', '.join(names)}")
+    fixed = dict(fixed or {})
+    clash = set(fixed) & set(names)
+    if clash:
+        raise SuperhelixError(f"{', '.join(sorted(clash))} both fixed and gridded")
+    if "eps" in fixed or "eps" in names:
+        if "a" in fixed or "a" in names:
+            raise SuperhelixError("give either a or eps, not both")
+    points = []
+    for chirality, model in itertools.product(chiralities, models):
+        for values in itertools.product(*(v for _, v in axes)):
+            point: dict[str, Any] = {"species": species, "chirality": chirality,
+                                     "model": model}
+            point.update(fixed)
+            point.update(zip(names, values, strict=True))
+            points.append(point)
+    return points

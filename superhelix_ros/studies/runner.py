@@ -1,0 +1,117 @@
+"""Running a sweep: only the points missing from the results file, serially, on a local
+process pool (all cores by default) or on a Dask cluster (``tcp://host:port``), appending each
+row as it finishes. Points are scheduled longest first (:func:`estimated_cost`); results depend
+only on the points, never on the schedule."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+from ..model.errors import SuperhelixError
+from .evaluate import COLUMNS, estimated_cost, evaluate
+from .grid import point_key
+from .store import ResultStore
+
+__all__ = ["run_sweep", "SCHEDULERS"]
+
+SCHEDULERS = ("serial", "local")
+
+
+def _serial(points: Sequence[dict], convergence: bool) -> Iterator[dict[str, Any]]:
+    for point in points:
+        yield evaluate(point, convergence)
+
+
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which keeps the finished rows and stops them."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _local(points: Sequence[dict], convergence: bool, workers: int | None
+           ) -> Iterator[dict[str, Any]]:
+    # forkserver: workers start from a clean process (no inherited threads, e.g. DDS's)
+    ctx = multiprocessing.get_context("forkserver")
+    pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=ctx,
+                               initializer=_ignore_sigint)
+    try:
+        futures = {pool.submit(evaluate, p, convergence): p for p in points}
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except Exception as err:  # noqa: BLE001 - a dead worker fails its point only
+                yield _crashed(futures[future], err)
+    except BaseException:
+        # interrupted: stop the workers now; unfinished points stay missing for the next run
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _dask(points: Sequence[dict], convergence: bool, address: str
+          ) -> Iterator[dict[str, Any]]:
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise SuperhelixError("--scheduler tcp://… needs dask.distributed: pip install "
+                              "'superhelix_ros[dask]'") from None
+    try:
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError) as err:
+        raise SuperhelixError(f"cannot reach the Dask scheduler at {address}: {err}") from None
+    try:
+        futures = {client.submit(evaluate, p, convergence, key=f"superhelix-{point_key(p)}",
+                                 pure=False): p for p in points}
+        for future in dask_completed(list(futures)):
+            try:
+                yield future.result()
+            except Exception as err:  # noqa: BLE001 - a lost worker fails its point only
+                yield _crashed(futures[future], err)
+    finally:
+        client.close()
+
+
+def _crashed(point: dict, err: BaseException) -> dict[str, Any]:
+    row = {c: point.get(c) for c in COLUMNS}
+    row.update(key=point_key(point), status="error", error=f"worker failed: {err!r}")
+    return row
+
+
+def run_sweep(points: Sequence[dict], store: ResultStore, scheduler: str = "local",
+              workers: int | None = None, convergence: bool = True,
+              progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Compute the points not yet in ``store`` and return every point's row in grid order.
+    ``scheduler``: 'serial', 'local' (process pool, ``workers`` or all cores) or the address
+    of a Dask scheduler."""
+    keys = [point_key(p) for p in points]
+    if len(set(keys)) != len(keys):
+        raise SuperhelixError("the sweep has duplicate points")
+    todo = [p for p, k in zip(points, keys, strict=True) if k not in store.done]
+    # longest first: the last points to finish are short, so no worker idles at the end
+    todo.sort(key=estimated_cost, reverse=True)
+    done = len(points) - len(todo)
+    if progress:
+        progress(done, len(points))
+    if todo:
+        if scheduler == "serial" or (scheduler == "local" and len(todo) == 1):
+            rows = _serial(todo, convergence)
+        elif scheduler == "local":
+            rows = _local(todo, convergence, workers)
+        elif "://" in scheduler:
+            rows = _dask(todo, convergence, scheduler)
+        else:
+            raise SuperhelixError(f"scheduler = {scheduler!r} is not known: allowed serial, "
+                                  "local or a Dask address tcp://host:port")
+        for row in rows:
+            store.append(row)
+            done += 1
+            if progress:
+                progress(done, len(points))
+    return store.finalize(keys)

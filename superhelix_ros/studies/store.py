@@ -1,0 +1,126 @@
+"""The results file of a sweep: CSV, one row per point, appended and synced as each point
+finishes, so an interrupted sweep (Ctrl-C, SIGKILL, a crash) keeps every finished row.
+
+Reading skips a torn last line (a kill in the middle of a write). When a sweep completes, the
+file is rewritten (atomically) in grid order, so its content does not depend on scheduling.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import numbers
+import os
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from ..model.errors import SuperhelixError
+from .evaluate import COLUMNS
+
+__all__ = ["ResultStore", "read_rows"]
+
+_TEXT = {"key", "species", "chirality", "model", "status", "error"}
+_INT = {"modes", "panels", "time_samples"}
+
+
+def _parse(name: str, text: str) -> Any:
+    if text == "":
+        return None
+    if name in _TEXT:
+        return text
+    if name in _INT:
+        return int(text)
+    return float(text)
+
+
+def _format(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        return str(int(value))
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        value = float(value)
+        return repr(value) if math.isfinite(value) else str(value)
+    return " ".join(str(value).split("\n"))
+
+
+def read_rows(path: str | os.PathLike) -> tuple[list[dict[str, Any]], int]:
+    """Rows of a results file (typed) and the number of torn or malformed lines skipped."""
+    path = Path(path)
+    if not path.exists():
+        return [], 0
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    if not lines:
+        return [], 0
+    header = next(csv.reader([lines[0]]))
+    if header != list(COLUMNS):
+        raise SuperhelixError(f"{path} is not a results file of this version: expected the "
+                              f"columns {', '.join(COLUMNS)}")
+    rows, skipped = [], 0
+    for line in lines[1:]:
+        if not line.endswith("\n"):
+            skipped += 1  # torn by a kill mid-write
+            continue
+        fields = next(csv.reader([line]), [])
+        if len(fields) != len(COLUMNS):
+            skipped += 1
+            continue
+        try:
+            rows.append({c: _parse(c, v) for c, v in zip(COLUMNS, fields, strict=True)})
+        except ValueError:
+            skipped += 1
+    return rows, skipped
+
+
+class ResultStore:
+    """Append-only results file; ``done`` holds the keys already in it."""
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        rows, self.skipped = read_rows(self.path)
+        self.rows: dict[str, dict[str, Any]] = {r["key"]: r for r in rows}
+        if self.skipped or not self.path.exists():
+            self._rewrite(self.rows.values())
+
+    @property
+    def done(self) -> set[str]:
+        """Keys of the finished points (ok or error)."""
+        return set(self.rows)
+
+    def forget_failed(self) -> int:
+        """Drop the error rows (to retry them); returns how many."""
+        failed = [k for k, r in self.rows.items() if r["status"] != "ok"]
+        for key in failed:
+            del self.rows[key]
+        self._rewrite(self.rows.values())
+        return len(failed)
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        """Write one finished row and sync it to disk."""
+        self.rows[row["key"]] = dict(row)
+        with open(self.path, "a", newline="") as f:
+            csv.writer(f, lineterminator="\n").writerow([_format(row.get(c)) for c in COLUMNS])
+            f.flush()
+            os.fsync(f.fileno())
+
+    def finalize(self, order: Iterable[str]) -> list[dict[str, Any]]:
+        """Rewrite in the given key order (then any others); returns those rows."""
+        order = [k for k in order if k in self.rows]
+        rest = [k for k in self.rows if k not in set(order)]
+        rows = [self.rows[k] for k in order + rest]
+        self._rewrite(rows)
+        return [self.rows[k] for k in order]
+
+    def _rewrite(self, rows: Iterable[Mapping[str, Any]]) -> None:
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(COLUMNS)
+        for row in rows:
+            writer.writerow([_format(row.get(c)) for c in COLUMNS])
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        tmp.write_text(buf.getvalue())
+        os.replace(tmp, self.path)

@@ -1,0 +1,168 @@
+"""Parametric studies: grids, resumable sweeps (serial, local pool, Dask), the figures."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from superhelix_ros import cli
+from superhelix_ros.model import SuperhelixError, swim
+from superhelix_ros.studies import ResultStore, expand, parse_axis, read_rows, run_sweep
+from superhelix_ros.studies.evaluate import COLUMNS, gait_of
+from superhelix_ros.studies.figures import FIGURES, make_figures
+
+FIXED = {"K": 0.16, "a": 0.28, "N": 3.0}
+VOLATILE = {"wall_time"}
+
+
+def same_rows(a: list[dict], b: list[dict]) -> bool:
+    strip = [[{k: v for k, v in r.items() if k not in VOLATILE} for r in rows] for rows in (a, b)]
+    return strip[0] == strip[1]
+
+
+def small_points():
+    return expand([parse_axis("R=1,2"), parse_axis("r=0.2,0.4")], FIXED,
+                  chiralities=("same", "opposite"), models=("rft", "sbt"))
+
+
+def test_axis_parsing_and_bad_axes():
+    assert parse_axis("R=1:10:19")[1][:3] == [1.0, 1.5, 2.0]
+    assert parse_axis("r=0,0.25")[1] == [0.0, 0.25]
+    for bad in ("R=1:2", "Q=1:2:3", "R", "R=1:2:0", "r=a,b"):
+        with pytest.raises(SuperhelixError):
+            parse_axis(bad)
+    with pytest.raises(SuperhelixError, match="both fixed and gridded"):
+        expand([parse_axis("R=1,2")], {"R": 3.0})
+
+
+def test_point_gait_uses_simulation_values_and_fixed_slenderness():
+    g = gait_of({"species": "culicoides_melleus", "chirality": "same", "model": "sbt",
+                 "R": 3.0})
+    assert g.R == 3.0 and g.K != 0.16  # the other fields keep the preset's correction
+    g = gait_of({"species": None, "chirality": "same", "model": "rft", "R": 1.0, "K": 0.2,
+                 "r": 0.01, "N": 2.0, "eps": 1e-3})
+    assert g.epsilon == pytest.approx(1e-3)
+
+
+def test_sweep_rows_match_direct_swims(tmp_path):
+    rows = run_sweep(small_points()[:3], ResultStore(tmp_path / "a.csv"), "serial",
+                     convergence=False)
+    for row in rows:
+        gait = gait_of(row)
+        res = swim(gait, row["model"])
+        assert row["U_tilde"] == pytest.approx(res.U_tilde, rel=1e-12)
+        assert row["eta"] == pytest.approx(res.eta, rel=1e-12)
+
+
+def test_same_rows_serially_with_the_local_pool_and_on_dask(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    points = small_points()
+    serial = run_sweep(points, ResultStore(tmp_path / "serial.csv"), "serial")
+    local = run_sweep(points, ResultStore(tmp_path / "local.csv"), "local", workers=2)
+    assert same_rows(serial, local)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        dask = run_sweep(points, ResultStore(tmp_path / "dask.csv"), cluster.scheduler_address)
+    assert same_rows(serial, dask)
+    # the files themselves end up identical but for the wall times
+    assert same_rows(read_rows(tmp_path / "serial.csv")[0], read_rows(tmp_path / "dask.csv")[0])
+    assert all(r["status"] == "ok" and r["conv_estimate"] < 1e-2 for r in serial)
+
+
+SWEEP = ["sweep", "--grid", "R=1:4:7", "--grid", "r=0.2,0.4", "--set", "K=0.16", "--set",
+         "a=0.28", "--set", "N=3", "--no-convergence"]
+
+
+def test_sigkill_mid_sweep_keeps_every_finished_row_and_the_rerun_completes_it(tmp_path):
+    out = tmp_path / "killed.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros", *SWEEP, "--out", str(out),
+                             "--workers", "1"], stderr=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(read_rows(out)[0]) < 4:
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    before, _ = read_rows(out)
+    assert 4 <= len(before) < 14
+    with open(out, "a") as f:
+        f.write("deadbeef,,same,sbt,1.0")  # a torn last line, as a kill mid-write leaves
+    assert cli.main([*SWEEP, "--out", str(out), "--workers", "1"]) == 0
+    after = {r["key"]: r for r in read_rows(out)[0]}
+    assert len(after) == 14
+    for row in before:
+        assert after[row["key"]]["wall_time"] == row["wall_time"]  # not recomputed
+    assert cli.main([*SWEEP, "--out", str(tmp_path / "whole.csv"), "--workers", "1"]) == 0
+    assert same_rows(read_rows(out)[0], read_rows(tmp_path / "whole.csv")[0])
+
+
+def test_invalid_gait_point_is_a_failed_row_and_the_rest_complete(tmp_path, capsys):
+    out = tmp_path / "bad.csv"
+    code = cli.main(["sweep", "--grid", "a=0.28,5", "--grid", "R=1,2", "--set", "K=0.16",
+                     "--set", "r=0.3", "--set", "N=3", "--out", str(out), "--workers", "1",
+                     "--no-convergence"])
+    assert code == 0
+    rows = read_rows(out)[0]
+    failed = [r for r in rows if r["status"] == "error"]
+    assert len(rows) == 4 and len(failed) == 2
+    assert all(r["a"] == 5.0 and "definiteness" in r["error"] for r in failed)
+    assert "2 failed" in capsys.readouterr().out
+    assert [c for c in COLUMNS if c not in rows[0]] == []
+
+
+def test_sweep_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
+    for args in (["--grid", "Q=1:2:3"], ["--model", "bem"], ["--species", "homo_sapiens"],
+                 ["--grid", "R=1,2", "--scheduler", "tcp://127.0.0.1:9"]):
+        code = cli.main(["sweep", *args, "--out", str(tmp_path / "x.csv")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and err[-1].startswith("superhelix: error: "), err
+
+
+@pytest.fixture(scope="module")
+def figures(tmp_path_factory):
+    out = tmp_path_factory.mktemp("figures")
+    make_figures(out, reduced=True, workers=2)
+    return out
+
+
+def test_figures_writes_every_figure_with_its_data(figures):
+    for name in FIGURES:
+        png = figures / f"{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+        assert (figures / f"{name}.csv").stat().st_size > 100, name
+
+
+def test_opposite_chirality_uz_zero_contour_lies_between_R7_and_R9_at_r04(figures):
+    import contourpy
+
+    rows = [r for r in read_rows(figures / "rr_maps.csv")[0] if r["chirality"] == "opposite"]
+    R = sorted({r["R"] for r in rows})
+    rr = sorted({r["r"] for r in rows})
+    index = {(row["R"], row["r"]): row["Uz_mean"] for row in rows}
+    Z = np.array([[index[(a, b)] for a in R] for b in rr])
+    assert index[(7.0, 0.4)] < 0 < index[(9.0, 0.4)]
+    crossings = []
+    for line in contourpy.contour_generator(R, rr, Z).lines(0.0):
+        for (x0, y0), (x1, y1) in zip(line[:-1], line[1:], strict=True):
+            if (y0 - 0.4) * (y1 - 0.4) <= 0 and y0 != y1:
+                crossings.append(x0 + (0.4 - y0) * (x1 - x0) / (y1 - y0))
+    assert crossings and all(7.0 < x < 9.0 for x in crossings)
+    same = [r for r in read_rows(figures / "rr_maps.csv")[0] if r["chirality"] == "same"]
+    assert all(r["Uz_mean"] < 0 for r in same if r["r"] > 0)
+
+
+def test_figures_rerun_reuses_the_sweeps(figures):
+    before = {r["key"]: r["wall_time"] for r in read_rows(figures / "rr_maps.csv")[0]}
+    make_figures(figures, reduced=True, only=["rr_maps"], scheduler="serial")
+    after = {r["key"]: r["wall_time"] for r in read_rows(figures / "rr_maps.csv")[0]}
+    assert after == before  # every point reused, none recomputed
