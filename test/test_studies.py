@@ -166,3 +166,23 @@ def test_figures_rerun_reuses_the_sweeps(figures):
     make_figures(figures, reduced=True, only=["rr_maps"], scheduler="serial")
     after = {r["key"]: r["wall_time"] for r in read_rows(figures / "rr_maps.csv")[0]}
     assert after == before  # every point reused, none recomputed
+
+
+def test_ctrl_c_keeps_finished_rows_and_records_no_failures(tmp_path):
+    out = tmp_path / "interrupted.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros", *SWEEP, "--out", str(out),
+                             "--workers", "2"], stderr=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(read_rows(out)[0]) < 3:
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    rows = read_rows(out)[0]
+    assert 3 <= len(rows) < 14 and all(r["status"] == "ok" for r in rows)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
@@ -34,17 +35,22 @@ def _ignore_sigint() -> None:
 
 def _local(points: Sequence[dict], convergence: bool, workers: int | None
            ) -> Iterator[dict[str, Any]]:
-    # forkserver: workers start from a clean process (no inherited threads, e.g. DDS's)
-    ctx = multiprocessing.get_context("forkserver")
+    # fork when this process has no other threads (no main-module re-import, so scripts need
+    # no __main__ guard); else a fork server, so workers inherit no threads (e.g. DDS's)
+    method = "fork" if threading.active_count() == 1 else "forkserver"
+    ctx = multiprocessing.get_context(method)
     pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=ctx,
                                initializer=_ignore_sigint)
     try:
         futures = {pool.submit(evaluate, p, convergence): p for p in points}
         for future in as_completed(futures):
             try:
-                yield future.result()
-            except Exception as err:  # noqa: BLE001 - a dead worker fails its point only
-                yield _crashed(futures[future], err)
+                row = future.result()
+            except Exception as err:  # noqa: BLE001 - the pool itself broke (a worker died)
+                raise SuperhelixError(
+                    f"a worker process died ({type(err).__name__}: {err}); every finished row "
+                    "is kept: run the same command again to compute the rest") from None
+            yield row
     except BaseException:
         # interrupted: stop the workers now; unfinished points stay missing for the next run
         for process in list(getattr(pool, "_processes", {}).values()):
@@ -72,7 +78,7 @@ def _dask(points: Sequence[dict], convergence: bool, address: str
         for future in dask_completed(list(futures)):
             try:
                 yield future.result()
-            except Exception as err:  # noqa: BLE001 - a lost worker fails its point only
+            except Exception as err:  # noqa: BLE001 - Dask names the task that kills workers
                 yield _crashed(futures[future], err)
     finally:
         client.close()
