@@ -142,16 +142,19 @@ def bench_recorder(tmp: Path, seconds: float) -> None:
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
     node = subprocess.Popen([sys.executable, "-m", "superhelix_ros.node", "--bag", str(ref)],
                             env=env, stderr=subprocess.DEVNULL, start_new_session=True)
-    time.sleep(2.0)
-    recorder = subprocess.Popen(
-        [sys.executable, "-m", "superhelix_ros.recorder", str(rec), "--topics", "/swimmer/pose",
-         "/swimmer/twist", "/swimmer/odom", "/swimmer/flagellum", "/swimmer/marker"],
-        env=env, stderr=subprocess.DEVNULL, start_new_session=True)
-    time.sleep(seconds)
-    os.killpg(recorder.pid, signal.SIGINT)
-    recorder.wait(30)
-    os.killpg(node.pid, signal.SIGINT)
-    node.wait(30)
+    recorder = None
+    try:
+        time.sleep(2.0)
+        recorder = subprocess.Popen(
+            [sys.executable, "-m", "superhelix_ros.recorder", str(rec), "--topics",
+             "/swimmer/pose", "/swimmer/twist", "/swimmer/odom", "/swimmer/flagellum",
+             "/swimmer/marker"], env=env, stderr=subprocess.DEVNULL, start_new_session=True)
+        time.sleep(seconds)
+    finally:
+        for proc in (recorder, node):
+            if proc is not None:
+                os.killpg(proc.pid, signal.SIGINT)
+                proc.wait(30)
     got, want = open_bag(rec), open_bag(ref)
     for topic in ("/swimmer/pose", "/swimmer/flagellum"):
         cls = PoseStamped if topic.endswith("pose") else None
@@ -170,6 +173,8 @@ def _stamp(data: bytes, cls) -> float:
 
 
 def main() -> None:
+    # a SIGTERM (e.g. `timeout`) must still run the `finally` that stops the node subprocess
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--record-seconds", type=float, default=10.0)

@@ -111,6 +111,8 @@ def run(species: str, seconds: float) -> None:
 
 
 def main() -> None:
+    # a SIGTERM (e.g. `timeout`) must still run the `finally` that stops the node subprocess
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--species", nargs="+", default=["culicoides_melleus", "tenebrio_molitor"])
