@@ -6,14 +6,20 @@ from __future__ import annotations
 from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 
-__all__ = ["to_time", "from_time", "clock"]
+__all__ = ["to_time", "time_from_ns", "from_time", "clock"]
 
 
 def to_time(seconds: float) -> Time:
     """SI seconds (≥ 0) → Time, rounding to the nearest nanosecond."""
     if not seconds >= 0:
         raise ValueError(f"time = {seconds!r} s is out of range: allowed finite seconds >= 0")
-    ns = int(round(seconds * 1e9))
+    return time_from_ns(int(round(seconds * 1e9)))
+
+
+def time_from_ns(ns: int) -> Time:
+    """Integer nanoseconds (≥ 0, e.g. an MCAP log time) → Time, exactly."""
+    if ns < 0:
+        raise ValueError(f"time = {ns} ns is out of range: allowed ns >= 0")
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
@@ -22,6 +28,6 @@ def from_time(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def clock(seconds: float) -> Clock:
-    """``/clock`` message of simulation time (s)."""
-    return Clock(clock=to_time(seconds))
+def clock(seconds: float | None = None, ns: int | None = None) -> Clock:
+    """``/clock`` message of a time in s (simulation time) or, exactly, in integer ns."""
+    return Clock(clock=time_from_ns(ns) if ns is not None else to_time(seconds))

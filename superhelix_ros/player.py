@@ -94,7 +94,7 @@ class BagPlayer(Node):
                 wait = start + (msg.log_time - first) * 1e-9 / self.rate - time.monotonic()
             if self._clock_pub is not None and (last_clock is None or
                                                 msg.log_time - last_clock >= CLOCK_PERIOD_NS):
-                self._clock_pub.publish(clock_msg(msg.log_time * 1e-9))
+                self._clock_pub.publish(clock_msg(ns=msg.log_time))
                 last_clock = msg.log_time
             self.publishers_by_topic[msg.topic].publish(msg.data)
             self.published += 1

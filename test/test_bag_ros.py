@@ -181,3 +181,23 @@ def test_bag_path_changes_live_and_an_empty_path_finishes_the_file(graph, tmp_pa
     assert res.successful and swimmer.bag is None
     assert graph.until(lambda: open_bag(path).complete, timeout=10)
     assert len(rosbags_read(path)["/swimmer/pose"]) > 100
+
+
+def test_replay_with_clock_publishes_the_bag_time(graph, tmp_path):
+    from rosgraph_msgs.msg import Clock
+
+    from superhelix_ros.qos import CLOCK_QOS
+
+    bag = straight_run(tmp_path / "run.mcap", n=100, rate=100.0)
+    logs = [m.log_time for m in open_bag(bag).messages(["/swimmer/pose"])]
+    mon = graph.spin(TopicMonitor({"/clock": (Clock, CLOCK_QOS)}, context=graph.context))
+    player = BagPlayer(str(bag), rate=2.0, publish_clock=True, context=graph.context)
+    assert graph.until(lambda: player.count_subscribers("/clock") > 0)
+    time.sleep(0.5)
+    player.play(threading.Event())
+    time.sleep(0.3)
+    player.destroy_node()
+    stamps = [m.clock.sec * 10**9 + m.clock.nanosec for m in mon.received["/clock"].messages]
+    assert len(stamps) > 50 and stamps == sorted(stamps)
+    assert logs[0] <= stamps[0] and stamps[-1] <= logs[-1]
+    assert np.min(np.diff(stamps)) >= 10_000_000  # at most every 10 ms of bag time

@@ -81,3 +81,23 @@ def test_msg_adapters_use_only_message_packages():
             "sys.exit(1 if 'rclpy' in sys.modules else 0)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
+
+
+def test_clock_and_transform_and_diagnostics_messages():
+    from msg_adapters.stamps import clock, time_from_ns
+    from msg_adapters.state import transform_stamped
+
+    ns = 1_700_000_000_990_000_001
+    assert clock(ns=ns).clock == time_from_ns(ns)
+    assert (clock(ns=ns).clock.sec, clock(ns=ns).clock.nanosec) == (1_700_000_000, 990_000_001)
+    assert clock(1.5).clock == to_time(1.5)
+    with pytest.raises(ValueError, match="allowed ns >= 0"):
+        time_from_ns(-1)
+    tf = transform_stamped(2.0, np.array([1e-6, 2e-6, 3e-6]), np.array([0.0, 1.0, 0.0, 0.0]))
+    assert (tf.header.frame_id, tf.child_frame_id) == ("odom", "base_link")
+    assert tf.transform.translation.z == 3e-6 and tf.transform.rotation.x == 1.0
+    diagnostics = pytest.importorskip("msg_adapters.diagnostics")
+    arr = diagnostics.diagnostic_array(1.0, "swimmer", "warn", "late", {"rate": 199.96, "n": 3})
+    (status,) = arr.status
+    assert status.level == diagnostics.LEVELS["warn"]
+    assert {kv.key: kv.value for kv in status.values} == {"rate": "199.96", "n": "3"}
