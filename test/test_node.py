@@ -330,3 +330,22 @@ def test_malformed_params_file_exits_2_with_one_line(tmp_path, text, words):
     lines = [line for line in out.stderr.splitlines() if line.strip()]
     assert lines[-1].startswith("swimmer_node: error: ") and words in lines[-1], out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_falling_behind_counts_overruns_and_never_publishes_a_stale_state(graph):
+    swimmer, mon = start(graph)
+    time.sleep(0.5)
+    before = swimmer.overruns
+    with swimmer._publishing:  # the machine stalls for 0.2 s
+        stalled = time.monotonic()
+        time.sleep(0.2)
+    assert mon.wait_for("/swimmer/pose", 20, after=stalled + 0.2)
+    assert swimmer.overruns - before >= 30
+    poses = mon.received["/swimmer/pose"].since(stalled - 0.2)
+    stamps = np.array([stamp(p) for p in poses])
+    assert np.all(np.diff(stamps) > 0)
+    ticks = stamps * 200.0
+    assert np.allclose(ticks, np.round(ticks), atol=1e-6)  # every state is a tick's own state
+    gap = int(np.argmax(np.diff(stamps)))
+    assert np.diff(stamps)[gap] >= 0.19  # the skipped ticks were skipped, not sent late
+    assert np.all(np.delete(np.diff(stamps), gap) < 0.05)

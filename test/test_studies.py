@@ -170,7 +170,8 @@ def test_figures_rerun_reuses_the_sweeps(figures):
 
 def test_ctrl_c_keeps_finished_rows_and_records_no_failures(tmp_path):
     out = tmp_path / "interrupted.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros", *SWEEP, "--out", str(out),
+    longer = [a if a != "R=1:4:7" else "R=1:8:29" for a in SWEEP]  # 58 points
+    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros", *longer, "--out", str(out),
                              "--workers", "2"], stderr=subprocess.PIPE,
                             stdout=subprocess.DEVNULL, text=True, start_new_session=True)
     try:
@@ -185,4 +186,4 @@ def test_ctrl_c_keeps_finished_rows_and_records_no_failures(tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     rows = read_rows(out)[0]
-    assert 3 <= len(rows) < 14 and all(r["status"] == "ok" for r in rows)
+    assert 3 <= len(rows) < 58 and all(r["status"] == "ok" for r in rows)
