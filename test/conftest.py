@@ -11,7 +11,12 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 # single-threaded BLAS, as the CLI runs (faster for these matrix sizes; README "Speed")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import sys  # noqa: E402
+
 import pytest  # noqa: E402
+
+# as swimmer_node's main() does: worker threads (gait solver, executors) yield the GIL often
+sys.setswitchinterval(5e-4)
 
 from superhelix_ros.model import Gait, preset  # noqa: E402
 

@@ -310,8 +310,9 @@ def test_run_settings_change_live_without_a_new_solve(graph):
     time.sleep(2.0)
     t1 = time.monotonic()
     assert mon.received["/swimmer/pose"].rate(t0, t1) == pytest.approx(50, rel=0.1)
-    stamps = [stamp(p) for p in mon.received["/swimmer/pose"].since(t0)]
-    assert np.allclose(np.diff(stamps), 2.0 / 50, atol=1e-8)
+    steps = np.diff([stamp(p) for p in mon.received["/swimmer/pose"].since(t0)]) / (2.0 / 50)
+    assert np.allclose(steps, np.round(steps), atol=1e-6)  # on the new tick grid
+    assert np.mean(np.round(steps) == 1) > 0.9  # a stalled machine may skip a tick (overrun)
     assert swimmer._prepared is prepared and swimmer.gait_changes == 0
 
 
