@@ -9,14 +9,21 @@ __all__ = ["ProgressBar"]
 
 
 class ProgressBar:
-    """``[#####.....]  42.0%  12.3s  ETA 17s  label``; ETA from the mean rate so far."""
+    """``[#####.....]  42.0%  12.3s  ETA 17s  label``; ETA from the mean rate so far. Redraws
+    at most every ``interval`` seconds (always at the start and the end)."""
 
-    def __init__(self, total: float, width: int = 30, stream=sys.stderr) -> None:
-        self.total, self.width, self.stream = total, width, stream
+    def __init__(self, total: float, width: int = 30, stream=sys.stderr,
+                 interval: float = 0.2) -> None:
+        self.total, self.width, self.stream, self.interval = total, width, stream, interval
         self.start = time.perf_counter()
+        self._drawn = -1.0
 
     def update(self, done: float, label: str = "") -> None:
         """Redraw at ``done`` of ``total`` units of work."""
+        now = time.perf_counter()
+        if 0 < done < self.total and now - self._drawn < self.interval:
+            return
+        self._drawn = now
         frac = min(1.0, done / self.total) if self.total else 1.0
         fill = int(round(frac * self.width))
         elapsed = time.perf_counter() - self.start

@@ -187,3 +187,21 @@ def test_ctrl_c_keeps_finished_rows_and_records_no_failures(tmp_path):
     assert "interrupted" in err and "Traceback" not in err
     rows = read_rows(out)[0]
     assert 3 <= len(rows) < 58 and all(r["status"] == "ok" for r in rows)
+
+
+def test_asymptotics_figure_data_rft_follows_the_small_amplitude_formula(figures):
+    import math
+
+    from superhelix_ros.model.asymptotics import small_amplitude_speed
+
+    rows = [r for r in read_rows(figures / "asymptotics.csv")[0] if r["model"] == "rft"]
+    assert len(rows) == 32
+    deviation = []
+    for r in rows:
+        chi = 1 if r["chirality"] == "same" else -1
+        c0 = -math.log(r["eps"] ** 2 * math.e)
+        formula = small_amplitude_speed(r["R"], r["K"], r["r"], r["N"], chi, c0)
+        deviation.append(abs(r["Ub_z"] / formula - 1))
+    # within 1.5 % over most of the plane; the corner of few minor waves (small R, K ≈ 0.6,
+    # opposite chirality) departs by up to 8 %
+    assert np.median(deviation) < 0.015 and max(deviation) < 0.10

@@ -10,8 +10,9 @@ grids (a quick check; the solver resolution is the default either way).
 * ``rr_maps``: R–r maps (K = 0.16, a = 0.28, N = 3, no correction) of the body-frame speed
   |⟨U_b⟩|, Ũ and ⟨U_z⟩ with the ⟨U_z⟩ = 0 contour, both chiralities;
 * ``sbt_vs_rft``: Culicoides and Tenebrio presets, r from 0 to 0.5, Ũ and ⟨U_z⟩ by SBT and RFT;
-* ``asymptotics``: Ũ/r² over (R, K) at r = 0.01, ε = 1e-3 (N = 2): the small-amplitude formula,
-  RFT and SBT.
+* ``asymptotics``: |⟨U_b,z⟩|/r² over (R, K) at r = 0.01, ε = 1e-3 (N = 2): the small-amplitude
+  formula (a body-frame mean of U_z), RFT and SBT. Ũ itself is in the CSV: it dips where the
+  period screw's axis tilts away from z, which the formula does not describe.
 """
 
 from __future__ import annotations
@@ -218,8 +219,11 @@ def _asymptotics(ctx: _Context) -> Path:
             c0 = -math.log(q["eps"] ** 2 * math.e)
             return abs(small_amplitude_speed(q["R"], q["K"], q["r"], q["N"], sign, c0))
 
+        # the formula is the body-frame mean of U_z; Ũ (lab) can dip far below it where the
+        # period screw's axis tilts away from z (its rotation per period is O(r²) too)
         panels = (("small-amplitude formula", rft, formula),
-                  ("RFT", rft, lambda q: q["U_tilde"]), ("SBT", sbt, lambda q: q["U_tilde"]))
+                  ("RFT |⟨U_b,z⟩|", rft, lambda q: abs(q["Ub_z"])),
+                  ("SBT |⟨U_b,z⟩|", sbt, lambda q: abs(q["Ub_z"])))
         levels = None
         for j, (title, sub, fn) in enumerate(panels):
             Z = _grid_arrays(sub, R[1], K[1], "R", "K", fn) / 0.01**2
@@ -229,7 +233,7 @@ def _asymptotics(ctx: _Context) -> Path:
             ax.contour(R[1], K[1], Z, levels=levels[::2], colors="w", linewidths=0.5)
             fig.colorbar(mesh, ax=ax)
             ax.set(title=f"{title}, {chi} chirality", xlabel="R", ylabel="K")
-    fig.suptitle("Ũ / r² at r = 0.01, ε = 1e-3, N = 2")
+    fig.suptitle("body-frame mean axial speed / r² at r = 0.01, ε = 1e-3, N = 2")
     fig.tight_layout()
     return ctx.save(fig, "asymptotics")
 
