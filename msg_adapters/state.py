@@ -7,6 +7,8 @@ are ``(w, x, y, z)`` arrays on the numpy side, as in ``superhelix_ros.model.kine
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 from geometry_msgs.msg import (
     Point,
@@ -24,7 +26,7 @@ from std_msgs.msg import Header
 
 from .stamps import to_time
 
-__all__ = ["header", "pose_msg", "pose_stamped", "twist_stamped", "odometry", "path",
+__all__ = ["header", "pose_msg", "pose_stamped", "twist_stamped", "odometry", "path", "trail",
            "pose_arrays", "transform_stamped"]
 
 
@@ -70,9 +72,13 @@ def path(t: float, positions: np.ndarray, frame_id: str = "odom",
     """Trail of past positions (n, 3) as nav_msgs/Path (identity orientations)."""
     stamps = np.full(len(positions), t) if stamps is None else stamps
     ident = np.array([1.0, 0.0, 0.0, 0.0])
-    return Path(header=header(frame_id, t),
-                poses=[pose_stamped(float(s), p, ident, frame_id)
-                       for s, p in zip(stamps, positions, strict=True)])
+    return trail(t, [pose_stamped(float(s), p, ident, frame_id)
+                     for s, p in zip(stamps, positions, strict=True)], frame_id)
+
+
+def trail(t: float, poses: Iterable[PoseStamped], frame_id: str = "odom") -> Path:
+    """nav_msgs/Path of already built poses (a trail kept message by message)."""
+    return Path(header=header(frame_id, t), poses=list(poses))
 
 
 def pose_arrays(msg: PoseStamped | Odometry) -> tuple[np.ndarray, np.ndarray]:

@@ -34,7 +34,7 @@ from .model import (  # noqa: E402
 )
 from .model.convergence import convergence_report  # noqa: E402
 from .model.gait import parse_chirality  # noqa: E402
-from .model.species import wavelength_factor  # noqa: E402
+from .model.species import gait_from, wavelength_factor  # noqa: E402
 from .model.swimming import SwimResult  # noqa: E402
 from .progress import ProgressBar  # noqa: E402
 from .simulation.config import GAIT_FIELDS  # noqa: E402
@@ -55,8 +55,7 @@ def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float |
         raise SuperhelixError(
             "without --species give the whole gait: missing " + ", ".join(f"--{m}" for m in missing)
         )
-    overrides.setdefault("c", 0.0)
-    return Gait(chirality=args.chirality or "same", **overrides), None, None
+    return gait_from(None, args.chirality or "same", **overrides), None, None
 
 
 def result_record(result: SwimResult, species: str | None) -> dict[str, Any]:

@@ -11,9 +11,8 @@ due at ``anchor + k / publish_rate`` and publishes the state at exactly ``t_anch
 real_time_factor / publish_rate`` simulation time. When the loop falls more than a tick behind,
 it publishes only the newest due state and counts the skipped ticks as overruns. The executor
 (spun by the caller) serves parameters, services and diagnostics; shared state is guarded by
-one lock. Gait
-changes are solved in a worker thread and swapped in at a tick, keeping time, position and
-orientation. With ``bag_path`` (or ``--bag``) every published message is also recorded.
+one lock. Gait changes are solved in a worker thread and swapped in at a tick, keeping time,
+position and orientation. With ``bag_path`` (or ``--bag``) every published message is also recorded.
 """
 
 from __future__ import annotations
@@ -47,7 +46,7 @@ from visualization_msgs.msg import Marker
 
 from msg_adapters.cloud import flagellum_cloud, flagellum_marker
 from msg_adapters.stamps import clock
-from msg_adapters.state import odometry, path, pose_stamped, transform_stamped, twist_stamped
+from msg_adapters.state import odometry, pose_stamped, trail, transform_stamped, twist_stamped
 
 from .bag.errors import BagError
 from .bag.schema import type_name_of
@@ -78,6 +77,7 @@ except ImportError:
     TFMessage = None
 
 __all__ = ["SwimmerNode", "main"]
+
 
 def _descriptor(name: str) -> ParameterDescriptor:
     spec = PARAMETERS[name]
@@ -151,11 +151,9 @@ class SwimmerNode(Node):
         #: held while a tick, service or diagnostics publishes; close() waits for it
         self._publishing = threading.Lock()
         self._start_recording(self.config.run.bag_path)
-        self._control_services = [
-            self.create_service(SetBool, "~/pause", self._on_pause),
-            self.create_service(Trigger, "~/reset", self._on_reset),
-            self.create_service(Trigger, "~/step", self._on_step),
-        ]
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(Trigger, "~/step", self._on_step)
         self.add_pre_set_parameters_callback(self._pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
@@ -412,9 +410,7 @@ class SwimmerNode(Node):
         if everything or self._crossed(run.path_rate, base, previous, now):
             if run.path_length > 0:
                 self._trail.append(pose_stamped(t, x, q, world))
-            msg = path(t, np.zeros((0, 3)), world)
-            msg.poses = list(self._trail)
-            self._out(self._path_pub, msg)
+            self._out(self._path_pub, trail(t, self._trail, world))
 
     def _on_diagnostics(self) -> None:
         with self._publishing:
@@ -486,7 +482,7 @@ class SwimmerNode(Node):
             "mean_velocity": json.dumps(prepared.mean_velocity_si.tolist()),
             "U_tilde": json.dumps(res.U_tilde),
             "eta": json.dumps(res.eta),
-            "sim_time_s": json.dumps(self.sim.t if hasattr(self, "sim") else 0.0),
+            "sim_time_s": json.dumps(self.sim.t),
         }
 
     def _start_recording(self, path: str) -> None:

@@ -17,7 +17,6 @@ import threading
 import time
 from typing import Any
 
-import rclpy
 import yaml
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -26,7 +25,7 @@ from msg_adapters.stamps import clock as clock_msg
 
 from .bag.errors import BagError
 from .bag.reader import Bag, message_class, open_bag
-from .process import StartupError, fail, parse_args, stop_event
+from .process import fail, parse_args, run
 from .qos import CLOCK_QOS, profile_from_dict
 
 __all__ = ["BagPlayer", "main"]
@@ -127,25 +126,14 @@ def main(argv: list[str] | None = None, prog: str = "bag_player") -> int:
         return fail(prog, f"--rate = {opts.rate} is out of range: allowed > 0")
     if opts.delay < 0:
         return fail(prog, f"--delay = {opts.delay} is out of range: allowed >= 0")
-    try:
-        bag = open_bag(opts.bag)
-    except BagError as err:
-        return fail(prog, err)
-    stop = stop_event()
-    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    try:
-        player = BagPlayer(bag, opts.rate, opts.topics, opts.clock)
-    except StartupError as err:
-        rclpy.shutdown()
-        return fail(prog, err)
-    try:
+
+    def replay(player: BagPlayer, stop: threading.Event) -> None:
         stop.wait(opts.delay)
         count = player.play(stop, opts.loop)
         player.get_logger().info(f"replayed {count} messages")
-    finally:
-        player.destroy_node()
-        rclpy.shutdown()
-    return 0
+
+    return run(prog, argv, lambda: BagPlayer(opts.bag, opts.rate, opts.topics, opts.clock),
+               work=replay)
 
 
 if __name__ == "__main__":

@@ -54,8 +54,10 @@ def stop_event() -> threading.Event:
 
 
 def run(prog: str, argv: list[str], make_node: Callable[[], Node],
-        duration: float | None = None) -> int:
-    """Create the node and spin it until SIGINT/SIGTERM or ``duration`` wall seconds; the
+        duration: float | None = None,
+        work: Callable[[Node, threading.Event], None] | None = None) -> int:
+    """Create the node, then spin it until SIGINT/SIGTERM or ``duration`` wall seconds — or,
+    with ``work``, call ``work(node, stop)`` instead (a node that needs no executor). The
     node's ``close()`` (if any) runs before it is destroyed."""
     if duration is not None and not duration > 0:
         return fail(prog, f"--duration = {duration} is out of range: allowed > 0")
@@ -66,18 +68,23 @@ def run(prog: str, argv: list[str], make_node: Callable[[], Node],
     except StartupError as err:
         rclpy.shutdown()
         return fail(prog, err)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    deadline = None if duration is None else time.monotonic() + duration
+    executor = None
     try:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
-            if deadline is not None and time.monotonic() >= deadline:
-                break
+        if work is not None:
+            work(node, stop)
+        else:
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            deadline = None if duration is None else time.monotonic() + duration
+            while not stop.is_set():
+                executor.spin_once(timeout_sec=0.05)
+                if deadline is not None and time.monotonic() >= deadline:
+                    break
     finally:
         if hasattr(node, "close"):
             node.close()
-        executor.shutdown()
+        if executor is not None:
+            executor.shutdown()
         node.destroy_node()
         rclpy.shutdown()
     return 0

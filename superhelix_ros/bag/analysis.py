@@ -27,6 +27,7 @@ from msg_adapters.stamps import from_time
 from msg_adapters.state import pose_arrays
 
 from ..model.kinematics import quat_to_matrix
+from ..pyplot import pyplot
 from .errors import BagError
 from .reader import decode, message_class, open_bag
 from .writer import METADATA_NAME
@@ -211,13 +212,7 @@ def lab_velocity(data: BagData) -> tuple[np.ndarray, np.ndarray]:
 def plot(data: BagData, out: str | os.PathLike) -> Path:
     """PNG with the 3-D trajectory, lab-frame velocity components against time and one
     flagellum snapshot (µm, µm/s for SI bags)."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise BagError("--plot needs matplotlib: pip install 'superhelix_ros[plot]'") from None
+    plt = pyplot("--plot")
     si = data.run.get("dimensionless") is not True
     scale, unit = (1e6, "µm") if si else (1.0, "")
     fig = plt.figure(figsize=(15, 4.8))

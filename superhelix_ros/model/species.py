@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .errors import SpeciesError
+from .errors import GaitError, SpeciesError
 from .gait import Gait, parse_chirality
 from .geometry import alpha
 from .units import MICRO
 
-__all__ = ["Species", "SPECIES", "species_names", "get_species", "preset", "wavelength_factor"]
+__all__ = ["Species", "SPECIES", "species_names", "get_species", "preset", "gait_from",
+           "wavelength_factor"]
 
 
 @dataclass(frozen=True)
@@ -120,3 +121,17 @@ def preset(name: str, chirality: int | str, **overrides: float) -> Gait:
         c_m = sp.c_m * MICRO
     return Gait(chirality=chi, k_m=k_m, c_m=c_m, **values)
 
+
+
+def gait_from(species: str | None, chirality: int | str, **fields: float | None) -> Gait:
+    """The species preset with ``fields`` as simulation values (:func:`preset`) or, without a
+    species, the gait of the fields alone: R, K, r, N, a are needed, c defaults to 0."""
+    fields = {k: v for k, v in fields.items() if v is not None}
+    if species:
+        return preset(species, chirality, **fields)
+    missing = [k for k in ("R", "K", "r", "N", "a") if k not in fields]
+    if missing:
+        raise GaitError(f"without a species every gait field is needed: missing "
+                        f"{', '.join(missing)}")
+    fields.setdefault("c", 0.0)
+    return Gait(chirality=chirality, **fields)

@@ -21,7 +21,7 @@ from typing import Any
 from ..model.errors import GaitError, SuperhelixError
 from ..model.gait import Gait
 from ..model.resolution import Resolution, check_modes, default_resolution
-from ..model.species import get_species, preset, species_names
+from ..model.species import gait_from, preset, species_names
 from ..model.swimming import MODELS
 from ..model.units import Scales
 
@@ -211,12 +211,8 @@ def validate(values: Mapping[str, Any]) -> SwimmerConfig:
                           f"{', '.join(PARAMETERS)}")
     vals = {name: PARAMETERS[name].check(value) for name, value in values.items()}
     try:
-        if vals["species"] == CUSTOM:
-            gait = Gait(chirality=vals["chirality"], **{k: vals[k] for k in GAIT_FIELDS})
-        else:
-            get_species(vals["species"])
-            gait = preset(vals["species"], vals["chirality"],
-                          **{k: vals[k] for k in GAIT_FIELDS})
+        species = None if vals["species"] == CUSTOM else vals["species"]
+        gait = gait_from(species, vals["chirality"], **{k: vals[k] for k in GAIT_FIELDS})
         gait, scales, dimensionless = _scales(vals, gait)
         resolution = _resolution(vals, gait)
     except ConfigError:

@@ -15,10 +15,9 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
-from ..model.errors import SuperhelixError
 from ..model.gait import Gait
 from ..model.resolution import default_resolution
-from ..model.species import preset
+from ..model.species import gait_from
 from ..model.swimming import swim
 from ..simulation.config import GAIT_FIELDS
 from .grid import point_key
@@ -32,22 +31,11 @@ COLUMNS = ("key", "species", "chirality", "model", *GAIT_FIELDS, "eps", "modes",
 
 def gait_of(point: Mapping[str, Any]) -> Gait:
     """The gait of a sweep point (see the module docstring)."""
-    fields = {k: point[k] for k in GAIT_FIELDS if point.get(k) is not None}
+    fields = {k: point.get(k) for k in GAIT_FIELDS}
     eps = point.get("eps")
     if eps is not None:
-        fields["a"] = 1.0  # placeholder: the length does not depend on a
-    if point.get("species"):
-        gait = preset(point["species"], point["chirality"], **fields)
-    else:
-        missing = [k for k in GAIT_FIELDS if k not in fields and k != "c"]
-        if missing:
-            raise SuperhelixError(f"without a species every gait field is needed: missing "
-                                  f"{', '.join(missing)}")
-        fields.setdefault("c", 0.0)
-        if eps is not None:
-            gait = Gait(chirality=point["chirality"], **{**fields, "a": 1e-9})
-        else:
-            gait = Gait(chirality=point["chirality"], **fields)
+        fields["a"] = 1e-9  # placeholder (valid for any length): the length does not depend on a
+    gait = gait_from(point.get("species"), point["chirality"], **fields)
     if eps is not None:
         gait = gait.replace(a=float(eps) * gait.length)
     return gait

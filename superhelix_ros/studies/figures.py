@@ -31,6 +31,7 @@ from ..model.errors import SuperhelixError
 from ..model.kinematics import Pose, magnus_step, quat_to_matrix
 from ..model.species import SPECIES, preset
 from ..model.swimming import PERIOD, Swimmer, swim
+from ..pyplot import pyplot
 from .grid import expand, parse_axis
 from .runner import run_sweep
 from .store import ResultStore
@@ -39,18 +40,6 @@ __all__ = ["FIGURES", "make_figures"]
 
 FIGURES = ("species", "kinematics", "rr_maps", "sbt_vs_rft", "asymptotics")
 CHIRALITIES = ("same", "opposite")
-
-
-def _plt():
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise SuperhelixError("figures need matplotlib: pip install 'superhelix_ros[plot]'"
-                              ) from None
-    return plt
 
 
 class _Context:
@@ -74,7 +63,7 @@ class _Context:
     def save(self, fig, name: str) -> Path:
         path = self.out / f"{name}.png"
         fig.savefig(path, dpi=110)
-        _plt().close(fig)
+        pyplot("figures").close(fig)
         return path
 
 
@@ -82,7 +71,7 @@ def _species(ctx: _Context) -> Path:
     points = [p for name in SPECIES
               for p in expand([], species=name, chiralities=CHIRALITIES, models=("sbt",))]
     rows = ctx.sweep("species", points)
-    plt = _plt()
+    plt = pyplot("figures")
     names = list(SPECIES)
     by = {(r["species"], r["chirality"]): r for r in rows}
     x = np.arange(len(names))
@@ -127,7 +116,7 @@ def _kinematics(ctx: _Context) -> Path:
         writer = csv.writer(f, lineterminator="\n")
         writer.writerow(series)
         writer.writerows(zip(*(v.tolist() for v in series.values()), strict=True))
-    plt = _plt()
+    plt = pyplot("figures")
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
     for col, c in enumerate((0.0, 0.4)):
         for row, frame in enumerate(("body", "lab")):
@@ -155,7 +144,7 @@ def _rr_maps(ctx: _Context) -> Path:
     r = parse_axis("r=0:0.5:6" if ctx.reduced else "r=0:0.5:11")
     fixed = {"K": 0.16, "a": 0.28, "N": 3.0, "c": 0.0}
     rows = ctx.sweep("rr_maps", expand([R, r], fixed, chiralities=CHIRALITIES))
-    plt = _plt()
+    plt = pyplot("figures")
     quantities = {"|⟨U_b⟩| (body frame)": lambda q: math.hypot(q["Ub_x"], q["Ub_y"], q["Ub_z"]),
                   "Ũ": lambda q: q["U_tilde"], "⟨U_z⟩": lambda q: q["Uz_mean"]}
     fig, axes = plt.subplots(2, 3, figsize=(14, 8))
@@ -180,7 +169,7 @@ def _sbt_vs_rft(ctx: _Context) -> Path:
     points = [p for s in species
               for p in expand([r], species=s, chiralities=CHIRALITIES, models=("sbt", "rft"))]
     rows = ctx.sweep("sbt_vs_rft", points)
-    plt = _plt()
+    plt = pyplot("figures")
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
     for i, s in enumerate(species):
         for chi, style in zip(CHIRALITIES, ("-", "--"), strict=True):
@@ -208,7 +197,7 @@ def _asymptotics(ctx: _Context) -> Path:
     fixed = {"r": 0.01, "N": 2.0, "c": 0.0, "eps": 1e-3}
     rows = ctx.sweep("asymptotics", expand([R, K], fixed, chiralities=CHIRALITIES,
                                            models=("sbt", "rft")))
-    plt = _plt()
+    plt = pyplot("figures")
     fig, axes = plt.subplots(2, 3, figsize=(14, 8))
     for i, chi in enumerate(CHIRALITIES):
         sign = 1 if chi == "same" else -1
