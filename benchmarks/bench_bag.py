@@ -1,4 +1,4 @@
-"""Bag benchmark (issue 4): write throughput, analysis time of a 10-minute bag, replay timing
+"""Bag benchmark: write throughput, analysis time of a 10-minute bag, replay timing
 error, and whether a recorder keeps up with the node at 200 Hz pose + 30 Hz cloud.
 
     python benchmarks/bench_bag.py [--minutes 10] [--record-seconds 10]
@@ -21,23 +21,24 @@ from pathlib import Path
 
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(201, 232)))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from support.monitor import TopicMonitor  # noqa: E402
 
 from msg_adapters.cloud import flagellum_cloud, flagellum_marker  # noqa: E402
 from msg_adapters.stamps import from_time  # noqa: E402
 from msg_adapters.state import odometry, pose_stamped, twist_stamped  # noqa: E402
 from superhelix_ros.bag import BagWriter, open_bag  # noqa: E402
 from superhelix_ros.bag.analysis import load, plot, summarize  # noqa: E402
-from superhelix_ros.monitor import TopicMonitor  # noqa: E402
-from superhelix_ros.player import BagPlayer  # noqa: E402
-from superhelix_ros.qos import CLOUD_QOS, STATE_QOS, profile_dict  # noqa: E402
-from superhelix_ros.simulation import Simulation, defaults, prepare, validate  # noqa: E402
+from superhelix_ros.blas import use_one_blas_thread  # noqa: E402
+from superhelix_ros.ros.player import BagPlayer  # noqa: E402
+from superhelix_ros.ros.qos import CLOUD_QOS, STATE_QOS, profile_dict  # noqa: E402
+from superhelix_ros.runtime import Simulation, defaults, prepare, validate  # noqa: E402
 
 TOPICS = {"/swimmer/pose": ("geometry_msgs/msg/PoseStamped", STATE_QOS),
           "/swimmer/twist": ("geometry_msgs/msg/TwistStamped", STATE_QOS),
@@ -140,13 +141,13 @@ def bench_replay(tmp: Path, seconds: float = 5.0) -> None:
 def bench_recorder(tmp: Path, seconds: float) -> None:
     ref, rec = tmp / "node.mcap", tmp / "recorder.mcap"
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
-    node = subprocess.Popen([sys.executable, "-m", "superhelix_ros.node", "--bag", str(ref)],
+    node = subprocess.Popen([sys.executable, "-m", "superhelix_ros.ros.node", "--bag", str(ref)],
                             env=env, stderr=subprocess.DEVNULL, start_new_session=True)
     recorder = None
     try:
         time.sleep(2.0)
         recorder = subprocess.Popen(
-            [sys.executable, "-m", "superhelix_ros.recorder", str(rec), "--topics",
+            [sys.executable, "-m", "superhelix_ros.ros.recorder", str(rec), "--topics",
              "/swimmer/pose", "/swimmer/twist", "/swimmer/odom", "/swimmer/flagellum",
              "/swimmer/marker"], env=env, stderr=subprocess.DEVNULL, start_new_session=True)
         time.sleep(seconds)
@@ -179,6 +180,7 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--record-seconds", type=float, default=10.0)
     opts = parser.parse_args()
+    use_one_blas_thread()
     with tempfile.TemporaryDirectory() as tmp:
         bench_write_and_analyse(opts.minutes, Path(tmp))
         bench_replay(Path(tmp))

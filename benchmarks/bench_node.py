@@ -1,10 +1,10 @@
-"""Node benchmark (issue 3): achieved pose rate and jitter, cloud rate, CPU use of the node and
+"""Node benchmark: achieved pose rate and jitter, cloud rate, CPU use of the node and
 gait-change latency, for Culicoides and Tenebrio at real-time factor 1.
 
     python benchmarks/bench_node.py [--seconds 10] [--species culicoides_melleus ...]
 
-The node runs as a subprocess (``python -m superhelix_ros.node``) on a private DDS domain; an
-in-process :class:`~superhelix_ros.monitor.TopicMonitor` receives. Targets (2 cores): 200 Hz
+The node runs as a subprocess (``python -m superhelix_ros.ros.node``) on a private DDS domain; an
+in-process :class:`TopicMonitor` (test/support) receives. Targets (2 cores): 200 Hz
 pose and 30 Hz cloud sustained with p99 jitter < 5 ms, < 25 % of one core, a gait change live
 within 2 s for Culicoides. Prints figures; asserts nothing.
 """
@@ -22,7 +22,8 @@ import time
 
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(201, 232)))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                "test"))
 
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
@@ -32,9 +33,10 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
+from support.monitor import TopicMonitor  # noqa: E402
 
-from superhelix_ros.monitor import TopicMonitor  # noqa: E402
-from superhelix_ros.qos import CLOUD_QOS, STATE_QOS  # noqa: E402
+from superhelix_ros.blas import use_one_blas_thread  # noqa: E402
+from superhelix_ros.ros.qos import CLOUD_QOS, STATE_QOS  # noqa: E402
 
 
 def cpu_seconds(pid: int) -> float:
@@ -50,7 +52,8 @@ def diag_value(msg: DiagnosticArray, key: str) -> str:
 
 def run(species: str, seconds: float) -> None:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "superhelix_ros.node", "--ros-args", "-p", f"species:={species}"],
+        [sys.executable, "-m", "superhelix_ros.ros.node", "--ros-args", "-p",
+         f"species:={species}"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -117,6 +120,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--species", nargs="+", default=["culicoides_melleus", "tenebrio_molitor"])
     opts = parser.parse_args()
+    use_one_blas_thread()
     for species in opts.species:
         run(species, opts.seconds)
 

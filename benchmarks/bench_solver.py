@@ -10,17 +10,17 @@ Culicoides evaluation <= 0.3 s, Tenebrio <= 1 s, table <= 20 s.
 
 from __future__ import annotations
 
+import argparse
 import os
+import statistics
+import time
+from functools import partial
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the CLI does (see README)
+from threadpoolctl import threadpool_info
 
-import argparse  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-from functools import partial  # noqa: E402
-
-from superhelix_ros.cli import table_rows  # noqa: E402
-from superhelix_ros.model import make_solver, preset, swim  # noqa: E402
+from superhelix_ros.blas import use_one_blas_thread
+from superhelix_ros.cli import table_rows
+from superhelix_ros.model import make_solver, preset, swim
 
 
 def best_and_median(fn, repeat: int) -> tuple[float, float]:
@@ -37,15 +37,16 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--no-table", action="store_true")
     args = parser.parse_args()
-    print(f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}, "
-          f"{os.cpu_count()} cores")
+    use_one_blas_thread()
+    threads = sorted({p["num_threads"] for p in threadpool_info()})
+    print(f"BLAS threads {threads}, {os.cpu_count()} cores")
     print(f"{'case':28s} {'modes':>5s} {'nodes':>5s} {'SBT solve':>16s} {'RFT solve':>16s}"
           f" {'SBT period':>16s}   (best / median)")
     for name in ("culicoides_melleus", "tenebrio_molitor"):
         for chi in ("same", "opposite"):
             gait = preset(name, chi)
-            sbt = make_solver(gait, "sbt")
-            rft = make_solver(gait, "rft")
+            sbt = make_solver(gait, model="sbt")
+            rft = make_solver(gait, model="rft")
             sbt.solve(0.0)
             s = best_and_median(partial(sbt.solve, 0.3), args.repeat)
             r = best_and_median(partial(rft.solve, 0.3), args.repeat)

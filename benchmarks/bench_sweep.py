@@ -1,5 +1,5 @@
-"""Sweep benchmark (issue 5): the 20 × 11 R–r map of the Culicoides gait (K = 0.16, a = 0.28,
-N = 3), both chiralities, SBT, with the per-row convergence estimate, serially and on the local
+"""Sweep benchmark: the 20 × 11 R–r map of the Culicoides gait (K = 0.16, a = 0.28,
+N = 3), both chiralities, SBT, with the per-row error estimate, serially and on the local
 pool (all cores). Prints wall times and the speed-up; asserts nothing.
 
     python benchmarks/bench_sweep.py [--R 1:10:20] [--r 0:0.5:11] [--no-convergence]
@@ -13,9 +13,8 @@ import tempfile
 import time
 from pathlib import Path
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-from superhelix_ros.studies import ResultStore, expand, parse_axis, run_sweep  # noqa: E402
+from superhelix_ros.blas import use_one_blas_thread
+from superhelix_ros.studies import ResultStore, expand, parse_axis, run_sweep
 
 
 def main() -> None:
@@ -24,6 +23,7 @@ def main() -> None:
     parser.add_argument("--r", default="0:0.5:11")
     parser.add_argument("--no-convergence", action="store_true")
     opts = parser.parse_args()
+    use_one_blas_thread()
     points = expand([parse_axis(f"R={opts.R}"), parse_axis(f"r={opts.r}")],
                     {"K": 0.16, "a": 0.28, "N": 3.0}, chiralities=("same", "opposite"))
     times = {}

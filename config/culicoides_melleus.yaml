@@ -1,5 +1,5 @@
 # Species preset for the swimmer node: ros2 run superhelix_ros swimmer_node --ros-args --params-file config/culicoides_melleus.yaml
-# The 2-D -> 3-D minor-wavelength conversion of model.md §6 is applied to the published inputs.
+# The 2-D -> 3-D minor-wavelength conversion of docs/model.md §6 is applied to the published inputs.
 swimmer:
   ros__parameters:
     species: culicoides_melleus

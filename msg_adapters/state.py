@@ -7,6 +7,7 @@ are ``(w, x, y, z)`` arrays on the numpy side, as in ``superhelix_ros.model.kine
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Iterable
 
 import numpy as np
@@ -27,7 +28,7 @@ from std_msgs.msg import Header
 from .stamps import to_time
 
 __all__ = ["header", "pose_msg", "pose_stamped", "twist_stamped", "odometry", "path", "trail",
-           "pose_arrays", "transform_stamped"]
+           "Trail", "pose_arrays", "transform_stamped"]
 
 
 def header(frame_id: str, t: float) -> Header:
@@ -79,6 +80,32 @@ def path(t: float, positions: np.ndarray, frame_id: str = "odom",
 def trail(t: float, poses: Iterable[PoseStamped], frame_id: str = "odom") -> Path:
     """nav_msgs/Path of already built poses (a trail kept message by message)."""
     return Path(header=header(frame_id, t), poses=list(poses))
+
+
+class Trail:
+    """The swimmer's recent poses as nav_msgs/Path, built pose by pose: each sample becomes one
+    PoseStamped once, so a path message costs no rebuilding of the older poses."""
+
+    def __init__(self, length: int, frame_id: str = "odom") -> None:
+        self.frame_id = frame_id
+        self._poses: deque[PoseStamped] = deque(maxlen=max(1, length))
+        self.length = length
+
+    def resize(self, length: int) -> None:
+        """Keep at most ``length`` poses (0: the path stays empty)."""
+        if length != self.length:
+            self._poses = deque(self._poses, maxlen=max(1, length))
+            self.length = length
+
+    def clear(self) -> None:
+        """Forget every pose (after a reset)."""
+        self._poses.clear()
+
+    def add(self, t: float, x: np.ndarray, q: np.ndarray) -> Path:
+        """Append the pose at t (unless the length is 0) and return the Path stamped t."""
+        if self.length > 0:
+            self._poses.append(pose_stamped(t, x, q, self.frame_id))
+        return trail(t, self._poses, self.frame_id)
 
 
 def pose_arrays(msg: PoseStamped | Odometry) -> tuple[np.ndarray, np.ndarray]:

@@ -1,53 +1,52 @@
-"""The ``superhelix`` command line: ``simulate``, ``table``, ``resistance`` (the physics core),
-``sweep`` and ``figures`` (parametric studies), ``analyze`` and ``bag repair`` (bags),
-``replay`` and ``record`` (over a ROS graph).
+"""The ``superhelix`` command line.
 
-Bad input (a gait out of range, an unknown species, an unresolvable resolution, a malformed bag)
-is reported as one line on stderr with exit status 2, never a traceback; warnings (a bag read
-only in part) go to stderr as ``superhelix: warning: …``.
+Commands: simulate, table, resistance (the physics core); sweep, figures (parametric studies);
+analyze, bag repair (bags); replay, record (over a ROS graph). Bad input (a gait out of range,
+an unknown species, an unresolvable resolution, a malformed bag) is one line on stderr with
+exit status 2, never a traceback; warnings go to stderr as ``superhelix: warning: ...``.
 """
 
 from __future__ import annotations
 
-import os
-
-# These matrices are small for a threaded BLAS: one thread is faster and steadier (see README).
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-import argparse  # noqa: E402
-import json  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Sequence  # noqa: E402
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
 from typing import Any
 
-from .model import (  # noqa: E402
+from .model import (
+    GAIT_FIELDS,
     SPECIES,
+    Chirality,
     Gait,
+    RunRecord,
     Scales,
     SuperhelixError,
+    gait_from,
     get_species,
     helix_resistance,
     preset,
     species_names,
     swim,
 )
-from .model.convergence import convergence_report  # noqa: E402
-from .model.gait import parse_chirality  # noqa: E402
-from .model.species import gait_from, wavelength_factor  # noqa: E402
-from .model.swimming import SwimResult  # noqa: E402
-from .progress import ProgressBar  # noqa: E402
-from .simulation.config import GAIT_FIELDS  # noqa: E402
+from .model.convergence import convergence_report
+from .model.record import TOLERANCE
+from .model.species import wavelength_factor
+from .progress import ProgressBar
 
-CHIRALITY_LABEL = {1: "same", -1: "opposite"}
+#: What ``superhelix --help`` says first.
+DESCRIPTION = ("Superhelical flagellum swimmer: slender body theory (SBT) and resistive force "
+               "theory (RFT), parametric studies, and MCAP bags of the ROS 2 node. Bad input: "
+               "one line on stderr, exit 2. Model: docs/model.md.")
+#: The chirality used when none is given: the node's default, the paper's faster Culicoides.
+DEFAULT_CHIRALITY = "opposite"
 
 
 def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float | None]:
     overrides = {k: getattr(args, k) for k in GAIT_FIELDS if getattr(args, k) is not None}
+    chi = Chirality.parse(args.chirality or DEFAULT_CHIRALITY)
     if args.species:
-        if args.chirality is None:
-            raise SuperhelixError("--chirality is required with --species: use same or opposite")
-        chi = parse_chirality(args.chirality)
         sp = get_species(args.species)
         return preset(sp.name, chi, **overrides), sp.name, wavelength_factor(sp, chi)
     missing = [k for k in GAIT_FIELDS if k not in overrides and k != "c"]
@@ -55,43 +54,25 @@ def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float |
         raise SuperhelixError(
             "without --species give the whole gait: missing " + ", ".join(f"--{m}" for m in missing)
         )
-    return gait_from(None, args.chirality or "same", **overrides), None, None
-
-
-def result_record(result: SwimResult, species: str | None) -> dict[str, Any]:
-    """JSON-ready record of a swim result (keys of ``superhelix simulate --json``)."""
-    g = result.gait
-    return {
-        "species": species,
-        "chirality": CHIRALITY_LABEL[g.chirality],
-        "model": result.model,
-        "gait": {k: getattr(g, k) for k in GAIT_FIELDS},
-        "L": result.L,
-        "eps": result.eps,
-        "c0": result.c0,
-        "modes": result.resolution.modes,
-        "resolution": result.resolution.as_dict(),
-        "U_mean": [float(x) for x in result.U_mean],
-        "U_tilde": result.U_tilde,
-        "Uz_mean": result.Uz_mean,
-        "direction": result.direction,
-        "Ub_mean": [float(x) for x in result.Ub_mean],
-        "eta": result.eta,
-        "wall_time": result.wall_time,
-    }
+    return gait_from(None, chi, **overrides), None, None
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``superhelix simulate``: mean swimming of one gait."""
     gait, species, factor = _gait_from_args(args)
-    result = swim(gait, args.model, modes=args.modes)
-    record = result_record(result, species)
+    result = swim(gait, model=args.model, modes=args.modes)
+    report = None
     if args.convergence:
-        record["convergence"] = convergence_report(gait, args.model, result.resolution)
+        report = convergence_report(gait, model=args.model, resolution=result.resolution)
+    record = RunRecord.from_result(result, species=species,
+                                   error_estimate=report["estimate"] if report else None)
     if args.json:
-        print(json.dumps(record))
+        out = record.as_json()
+        if report is not None:
+            out["convergence"] = report
+        print(json.dumps(out))
         return 0
-    chir = CHIRALITY_LABEL[gait.chirality]
+    chir = gait.chirality.label
     if species:
         print(f"species      {species} ({chir} chirality)")
         print(f"             2-D -> 3-D minor wavelength applied: f = 1 - chi*alpha*K_s = "
@@ -101,10 +82,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print("gait         " + "  ".join(f"{k}={getattr(gait, k):.5g}" for k in GAIT_FIELDS))
     print(f"length       L' = {gait.param_length:.5g}   L = {result.L:.5g}   "
           f"eps = {result.eps:.4e}   c0 = {result.c0:.5g}")
-    solver = result.solver
-    res = result.resolution
-    print(f"resolution   model {args.model}: modes M = {res.modes}, {solver.disc.panels} panels x "
-          f"{res.order} = {solver.disc.size} nodes, {res.time_samples} time samples/period")
+    res = record.resolution
+    print(f"resolution   model {args.model}: modes M = {res['modes']}, {res['panels']} panels "
+          f"({res['graded_panels']} after end grading) x {res['order']} = {res['nodes']} nodes, "
+          f"{res['time_samples']} time samples/period")
     u = result.U_mean
     print(f"<U> (lab)    ({u[0]:+.5g}, {u[1]:+.5g}, {u[2]:+.5g})")
     print(f"U~           {result.U_tilde:.5g}  (units of the minor wave speed c_m)")
@@ -116,32 +97,38 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         sc = Scales.from_wave(gait.k_m, gait.c_m)
         print(f"physical     mean speed {sc.to_si_velocity(result.U_tilde) * 1e6:.4g} um/s, "
               f"time unit {sc.time * 1e3:.4g} ms, length unit {sc.length * 1e6:.4g} um")
-    if args.convergence:
-        est = record["convergence"]["estimate"]
-        print(f"convergence  largest relative change of U~, eta on refinement: {est:.2e}")
+    if report is not None:
+        est = report["estimate"]
+        verdict = "converged" if record.converged else "NOT converged"
+        print(f"accuracy     {verdict}: largest relative change of U~, eta on refinement "
+              f"{est:.2e} (tolerance {TOLERANCE:g})")
+    else:
+        print("accuracy     default resolution (presets converged to 1e-3 in U~ and eta);"
+              " --convergence measures this gait")
     print(f"wall time    {result.wall_time:.3f} s")
     return 0
 
 
 def table_rows(model: str, progress: ProgressBar | None = None) -> list[dict[str, Any]]:
-    """All species × both chiralities, with published/converged values where model.md has them."""
+    """All species × both chiralities, with the published and converged reference values where
+    they exist (docs/model.md §6)."""
     rows = []
     names = species_names()
     for i, name in enumerate(names):
         sp = SPECIES[name]
-        for j, chi in enumerate((1, -1)):
+        for j, chi in enumerate(Chirality):
             case = 2 * i + j
             gait = preset(name, chi)
             counter = {"n": 0}
 
-            def tick(case=case, label=f"{name} {CHIRALITY_LABEL[chi]}", counter=counter):
+            def tick(case=case, label=f"{name} {chi.label}", counter=counter):
                 counter["n"] += 1
                 if progress is not None:
                     progress.update(case + counter["n"] / 4.0 * 0.999, label)
 
-            result = swim(gait, model, progress=tick)
-            rec = result_record(result, name)
-            sign = "+" if chi == 1 else "-"
+            result = swim(gait, model=model, progress=tick)
+            rec = RunRecord.from_result(result, species=name).as_json()
+            sign = chi.sign
             for source in ("published", "converged"):
                 ref = getattr(sp, source) or {}
                 if f"U{sign}" in ref:
@@ -150,7 +137,7 @@ def table_rows(model: str, progress: ProgressBar | None = None) -> list[dict[str
                     rec[source]["deta"] = result.eta / ref[f"eta{sign}"] - 1
             rows.append(rec)
             if progress is not None:
-                progress.update(case + 1, f"{name} {CHIRALITY_LABEL[chi]}")
+                progress.update(case + 1, f"{name} {chi.label}")
     return rows
 
 
@@ -164,7 +151,8 @@ def cmd_table(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"model": args.model, "rows": rows, "wall_time": total}))
         return 0
-    print(f"model {args.model}; U in units of c_m; published/converged values from model.md §6")
+    print(f"model {args.model}; U in units of c_m; 'pub': the paper's values (2 digits), 'conv':"
+          " the converged reference (docs/model.md §6)")
     head = (f"{'species':20s} {'chir':8s} {'modes':>5s} {'U~':>8s} {'<U_z>':>9s} {'eta %':>7s}"
             f" {'V meas':>6s} {'U~ pub':>7s} {'dU':>7s} {'eta pub':>7s} {'deta':>7s}"
             f" {'U~ conv':>7s} {'dU':>8s}")
@@ -173,7 +161,7 @@ def cmd_table(args: argparse.Namespace) -> int:
     for row in rows:
         sp = SPECIES[row["species"]]
         pub, conv = row.get("published"), row.get("converged")
-        line = (f"{row['species']:20s} {row['chirality']:8s} {row['modes']:5d} "
+        line = (f"{row['species']:20s} {row['chirality']:8s} {row['resolution']['modes']:5d} "
                 f"{row['U_tilde']:8.4f} {row['Uz_mean']:+9.4f} {row['eta'] * 100:7.3f} "
                 f"{sp.V if sp.V is not None else float('nan'):6.2f}")
         if pub:
@@ -182,14 +170,25 @@ def cmd_table(args: argparse.Namespace) -> int:
         if conv:
             line += f" {conv['U_tilde']:7.4f} {conv['dU'] * 100:+7.3f}%"
         print(line.replace("nan", "  - "))
+    print("accuracy: the default resolution keeps every preset within 1e-3 of a finer solve in "
+          "U~ and eta (superhelix simulate --convergence checks one gait)")
     print(f"wall time {total:.1f} s")
+    return 0
+
+
+def cmd_parameters(args: argparse.Namespace) -> int:
+    """``superhelix parameters``: the node's parameter table (as in docs/ros.md)."""
+    from .runtime.parameters import parameter_table
+
+    print(parameter_table())
     return 0
 
 
 def cmd_resistance(args: argparse.Namespace) -> int:
     """``superhelix resistance``: 6×6 resistance matrix of a rigid helix."""
     start = time.perf_counter()
-    R, res = helix_resistance(args.turns, args.pitch_angle, args.eps, args.model, args.modes)
+    R, res = helix_resistance(args.turns, args.pitch_angle, args.eps, model=args.model,
+                              modes=args.modes)
     wall = time.perf_counter() - start
     if args.json:
         print(json.dumps({"R": R.tolist(), "turns": args.turns, "pitch_angle": args.pitch_angle,
@@ -220,31 +219,37 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     out = summarize(data)
     if args.plot:
         out["plot"] = str(plot(data, args.plot))
-    for warning in data.warnings:
+    for warning in out["warnings"]:
         print(f"superhelix: warning: {warning}", file=sys.stderr)
     if args.json:
         print(json.dumps(out))
         return 0
-    run = out["run"] or {}
-    si = run.get("dimensionless") is not True
-    scale, unit = (1e6, "um/s") if si else (1.0, "")
+    record = out["run"] or {}
+    if out["dimensionless"]:
+        scale, unit, tunit, wunit = 1.0, "c_m", "time units 1/(c_m k_m)", "c_m k_m"
+    else:
+        scale, unit, tunit, wunit = 1e6, "um/s", "s", "rad/s"
     print(f"bag          {out['bag']}")
-    span = out["sim_time_span_s"]
+    span = out["sim_time_span"]
     print(f"duration     {out['duration_s']:.3f} s recorded"
-          + (f", {span:.3f} s of simulation time" if span is not None else ""))
+          + (f", {span:.4g} {tunit} of simulation time" if span is not None else "")
+          + (f" ({out['beats']:.1f} beats)" if out["beats"] is not None else ""))
     print("messages     " + ", ".join(f"{t} {n}" for t, n in sorted(out["counts"].items())))
-    if run:
-        gait = run.get("gait", {})
-        print(f"gait         {run.get('species')} {run.get('chirality')} {run.get('model')}: "
+    if record:
+        gait = record.get("gait", {})
+        print(f"gait         {record.get('species')} {record.get('chirality')} "
+              f"{record.get('model')}: "
               + "  ".join(f"{k}={gait[k]:.5g}" for k in GAIT_FIELDS if k in gait))
-        if run.get("mean_velocity") is not None:
-            print(f"core <U>     {_vector(run['mean_velocity'], scale, unit)}")
+        core = record.get("U_mean_si") if not out["dimensionless"] else record.get("U_mean")
+        print(f"core <U>     {_vector(core, scale, unit)}  (long-time mean of the gait)")
     print(f"<U> lab      {_vector(out['mean_lab_velocity'], scale, unit)}"
           + (f"  speed {out['mean_speed'] * scale:.4g} {unit}" if out["mean_speed"] else "")
           + (f"  (poses on {out['pose_topic']})" if out["pose_topic"] else ""))
     print(f"<U> body     {_vector(out['mean_body_velocity'], scale, unit)}"
           + (f"  (twists on {out['twist_topic']})" if out["twist_topic"] else ""))
-    print(f"<W> body     {_vector(out['mean_body_angular_velocity'], 1.0, 'rad/s')}")
+    print(f"<W> body     {_vector(out['mean_body_angular_velocity'], 1.0, wunit)}")
+    if out.get("accuracy"):
+        print(f"accuracy     {out['accuracy']}")
     if args.plot:
         print(f"plot         {out['plot']}")
     return 0
@@ -276,8 +281,8 @@ def _fixed_values(items: list[str]) -> dict[str, float]:
 
 def _chiralities(text: str) -> tuple[str, ...]:
     if text == "both":
-        return ("same", "opposite")
-    return tuple(CHIRALITY_LABEL[parse_chirality(c)] for c in text.split(","))
+        return tuple(c.label for c in Chirality)
+    return tuple(Chirality.parse(c).label for c in text.split(","))
 
 
 def _models(text: str) -> tuple[str, ...]:
@@ -299,6 +304,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.species:
         get_species(args.species)
     axes = [parse_axis(g) for g in args.grid]
+    given = {name for name, _ in axes} | set(_fixed_values(args.set))
+    missing = [k for k in GAIT_FIELDS if k != "c" and k not in given
+               and not (k == "a" and "eps" in given)]
+    if not args.species and missing:
+        raise SuperhelixError("without --species the grid and --set must give every gait field "
+                              f"but c: missing {', '.join(missing)} (or pass --species)")
     points = expand(axes, _fixed_values(args.set), args.species, _chiralities(args.chirality),
                     _models(args.model))
     store = ResultStore(args.out)
@@ -318,12 +329,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return 130
     bar.close()
     failed = [r for r in rows if r["status"] != "ok"]
-    print(f"{len(rows)} points in {args.out} ({len(failed)} failed)")
+    estimates = [r["error_estimate"] for r in rows if r.get("error_estimate") is not None]
+    accuracy = (f"; largest error estimate {max(estimates):.2e}" if estimates else
+                "; no error estimates (--no-convergence)")
+    print(f"{len(rows)} points in {args.out} ({len(failed)} failed{accuracy})")
     for row in failed[:5]:
         print(f"  failed: {row['chirality']} {row['model']} "
               + " ".join(f"{k}={row[k]:g}" for k in GAIT_FIELDS if row.get(k) is not None)
-              + f": {row['error']}")
-    return 0
+              + f": {row['error']}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
@@ -350,28 +364,38 @@ def cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
-def _delegate(args: argparse.Namespace) -> int:
-    """``replay`` and ``record`` run the ROS executables' own entry points."""
-    if args.command == "replay":
-        from .player import main as player_main
+#: Commands that are the ROS executables' own command lines (they parse their own arguments).
+DELEGATED = {"replay": ("bag_player", "republish a bag on its topics"),
+             "record": ("bag_recorder", "record topics of the ROS graph into a bag")}
 
-        return player_main(["superhelix replay", *args.rest], prog="superhelix replay")
-    from .recorder import main as recorder_main
 
-    return recorder_main(["superhelix record", *args.rest])
+def _delegate(command: str, rest: list[str]) -> int:
+    """``replay`` and ``record`` run the ROS executables' own entry points (their --help)."""
+    prog = f"superhelix {command}"
+    if command == "replay":
+        from .ros.player import main as player_main
+
+        return player_main([prog, *rest], prog=prog)
+    from .ros.recorder import main as recorder_main
+
+    return recorder_main([prog, *rest], prog=prog)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``superhelix``."""
-    parser = argparse.ArgumentParser(prog="superhelix", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="superhelix", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="mean swimming of one gait")
     sim.add_argument("--species", help=f"preset: one of {', '.join(species_names())}")
-    sim.add_argument("--chirality", help="same or opposite (minor vs major helix)")
+    sim.add_argument("--chirality", default=DEFAULT_CHIRALITY,
+                     help="same or opposite: minor vs major helix (default: opposite, as the "
+                          "node)")
     for name in GAIT_FIELDS:
         sim.add_argument(f"--{name}", type=float, help=f"simulation value of {name} (overrides)")
     sim.add_argument("--modes", type=int, help="Legendre modes (default: from the gait)")
-    sim.add_argument("--convergence", action="store_true", help="add a convergence report")
+    sim.add_argument("--convergence", action="store_true",
+                     help="measure the accuracy: the change of U~ and eta when modes, "
+                          "quadrature and time samples are refined")
     for p in (sim, sub.add_parser("table", help="all species, both chiralities")):
         p.add_argument("--model", choices=("sbt", "rft"), default="sbt")
         p.add_argument("--json", action="store_true", help="one JSON object on stdout")
@@ -417,11 +441,11 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--scheduler", help="serial, local, or a Dask scheduler tcp://host:port")
     swp.set_defaults(func=cmd_sweep)
     fig.set_defaults(func=cmd_figures)
-    for name, text in (("replay", "republish a bag on its topics (see bag_player --help)"),
-                       ("record", "record topics of the graph (see bag_recorder --help)")):
-        p = sub.add_parser(name, help=text, add_help=False)
-        p.add_argument("rest", nargs=argparse.REMAINDER)
-        p.set_defaults(func=_delegate)
+    for name, (exe, text) in DELEGATED.items():
+        sub.add_parser(name, help=f"{text} (superhelix {name} --help; same as {exe})",
+                       add_help=False)
+    sub.add_parser("parameters", help="the swimmer node's parameters as a Markdown table"
+                   ).set_defaults(func=cmd_parameters)
     sim.set_defaults(func=cmd_simulate)
     sub.choices["table"].set_defaults(func=cmd_table)
     res.set_defaults(func=cmd_resistance)
@@ -429,9 +453,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status (2 on bad input)."""
+    """Entry point; returns the exit status (2 on bad input, 1 when sweep points failed)."""
+    from .blas import use_one_blas_thread
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in DELEGATED:
+        return _delegate(argv[0], argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
+    use_one_blas_thread()
     try:
         return args.func(args)
     except SuperhelixError as exc:

@@ -8,21 +8,22 @@ import random
 
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 200)))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-# single-threaded BLAS, as the CLI runs (faster for these matrix sizes; README "Speed")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import sys  # noqa: E402
 
 import pytest  # noqa: E402
 
-# as swimmer_node's main() does: worker threads (gait solver, executors) yield the GIL often
-sys.setswitchinterval(5e-4)
-
+from superhelix_ros.blas import use_one_blas_thread  # noqa: E402
 from superhelix_ros.model import Gait, preset  # noqa: E402
+
+# as the entry points do: one BLAS thread, and worker threads (gait solver, executors) that
+# yield the GIL often (swimmer_node's main)
+use_one_blas_thread()
+sys.setswitchinterval(5e-4)
 
 
 @pytest.fixture(scope="session")
 def culicoides_same() -> Gait:
-    """Culicoides melleus preset, same chirality (model.md §6 converged reference case)."""
+    """Culicoides melleus preset, same chirality (docs/model.md §6 converged reference case)."""
     return preset("culicoides_melleus", "same")
 

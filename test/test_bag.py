@@ -242,7 +242,7 @@ def test_analyze_command_prints_velocities_json_and_writes_a_plot(tmp_path, caps
     assert np.allclose(result["mean_lab_velocity"], [1e-6, -2e-6, 3e-6])
     assert (tmp_path / "a.png").exists()
     code, out, _ = run_cli(capsys, "analyze", str(path))
-    assert code == 0 and "<U> lab" in out and "+1 -2 +3" not in out
+    assert code == 0 and "<U> lab      (+1, -2, +3) um/s" in out
 
 
 def _foreign_bag(path: Path, encoding: str, schema_name: str, also_good: bool) -> Path:

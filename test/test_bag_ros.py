@@ -15,18 +15,18 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
-from ros_graph import Graph
 from sensor_msgs.msg import PointCloud2
+from support.graph import Graph
+from support.monitor import TopicMonitor
 from test_bag import rosbags_read, straight_run
 
 from msg_adapters.stamps import from_time
 from superhelix_ros.bag import open_bag, repair
 from superhelix_ros.bag.analysis import load, plot, summarize
-from superhelix_ros.monitor import TopicMonitor
-from superhelix_ros.node import SwimmerNode
-from superhelix_ros.player import BagPlayer
-from superhelix_ros.qos import CLOUD_QOS, STATE_QOS
-from superhelix_ros.recorder import BagRecorder
+from superhelix_ros.ros.node import SwimmerNode
+from superhelix_ros.ros.player import BagPlayer
+from superhelix_ros.ros.qos import CLOUD_QOS, STATE_QOS
+from superhelix_ros.ros.recorder import BagRecorder
 
 
 @pytest.fixture
@@ -50,9 +50,9 @@ def test_bag_recorded_by_the_node_decodes_everything_and_matches_the_core(graph,
                               "/swimmer/flagellum", "/swimmer/marker", "/swimmer/path"}
     data = load(path)
     assert data.run["species"] == "culicoides_melleus"
-    assert data.run["gait"]["R"] == swimmer._prepared.gait.R
+    assert data.run["gait"]["R"] == swimmer.runtime.prepared.gait.R
     u = np.array(summarize(data)["mean_lab_velocity"])
-    target = swimmer._prepared.mean_velocity_si
+    target = swimmer.runtime.prepared.mean_velocity_si
     assert np.linalg.norm(u - target) < 0.03 * np.linalg.norm(target)
     assert plot(data, tmp_path / "run.png").stat().st_size > 10_000
 
@@ -60,7 +60,7 @@ def test_bag_recorded_by_the_node_decodes_everything_and_matches_the_core(graph,
 def test_kill_9_loses_at_most_the_last_second_and_repair_makes_it_readable(graph, tmp_path):
     path = tmp_path / "killed.mcap"
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
-    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros.node", "--bag", str(path)],
+    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros.ros.node", "--bag", str(path)],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)
     try:
@@ -126,7 +126,7 @@ def test_bag_recorder_records_graph_topics_without_drops(graph, tmp_path):
         Parameter("bag_path", value=str(reference))]))
     recorder = graph.spin(BagRecorder(str(recorded), ["/swimmer/pose", "/swimmer/flagellum",
                                                       "/swimmer/odom"], context=graph.context))
-    assert graph.until(lambda: len(recorder._subs) == 3, timeout=10)
+    assert graph.until(lambda: len(recorder.subscribed) == 3, timeout=10)
     time.sleep(3.0)
     recorder.close()
     swimmer.close()
@@ -149,7 +149,7 @@ def test_unwritable_bag_path_is_reported_and_the_node_keeps_publishing(graph, tm
                                   context=graph.context))
     swimmer = graph.spin(SwimmerNode(context=graph.context, parameter_overrides=[
         Parameter("bag_path", value=str(blocker / "run.mcap"))]))
-    assert "cannot record to" in swimmer.bag_error and swimmer.bag is None
+    assert "cannot record to" in swimmer.bags.error and swimmer.bags.recording is None
     assert mon.wait_for("/swimmer/pose", 100, timeout=10)
 
 
@@ -175,10 +175,10 @@ def test_bag_path_changes_live_and_an_empty_path_finishes_the_file(graph, tmp_pa
     assert client.wait_for_services(10.0)
     path = tmp_path / "live.mcap"
     (res,) = graph.wait(client.set_parameters([Parameter("bag_path", value=str(path))])).results
-    assert res.successful and graph.until(lambda: swimmer.bag is not None)
+    assert res.successful and graph.until(lambda: swimmer.bags.recording is not None)
     time.sleep(1.0)
     (res,) = graph.wait(client.set_parameters([Parameter("bag_path", value="")])).results
-    assert res.successful and swimmer.bag is None
+    assert res.successful and swimmer.bags.recording is None
     assert graph.until(lambda: open_bag(path).complete, timeout=10)
     assert len(rosbags_read(path)["/swimmer/pose"]) > 100
 
@@ -186,7 +186,7 @@ def test_bag_path_changes_live_and_an_empty_path_finishes_the_file(graph, tmp_pa
 def test_replay_with_clock_publishes_the_bag_time(graph, tmp_path):
     from rosgraph_msgs.msg import Clock
 
-    from superhelix_ros.qos import CLOCK_QOS
+    from superhelix_ros.ros.qos import CLOCK_QOS
 
     bag = straight_run(tmp_path / "run.mcap", n=100, rate=100.0)
     logs = [m.log_time for m in open_bag(bag).messages(["/swimmer/pose"])]

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 SIMULATE_KEYS = {"U_mean", "U_tilde", "Uz_mean", "Ub_mean", "eta", "L", "eps", "c0", "modes",
-                 "model", "chirality", "species", "gait"}
+                 "model", "chirality", "species", "gait", "units", "error_estimate", "converged",
+                 "resolution", "U_mean_si", "scales"}
 
 
 def run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -99,3 +100,37 @@ def test_console_script_is_installed_beside_the_interpreter():
         pytest.skip("package not pip-installed in this interpreter's environment")
     out = subprocess.run([str(script), "--help"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "simulate" in out.stdout
+
+
+def test_every_command_and_executable_answers_help_in_plain_text():
+    for args in (["--help"], ["simulate", "--help"], ["sweep", "--help"], ["replay", "--help"],
+                 ["record", "--help"], ["analyze", "--help"], ["parameters", "--help"]):
+        out = run(*args)
+        assert out.returncode == 0, (args, out.stderr)
+        assert out.stdout.startswith("usage: superhelix"), (args, out.stdout[:80])
+        assert "``" not in out.stdout and ":mod:" not in out.stdout
+
+
+def test_simulate_defaults_to_opposite_chirality_as_the_node_does():
+    out = run("simulate", "--species", "culicoides_melleus", "--json")
+    assert out.returncode == 0, out.stderr
+    record = json.loads(out.stdout)
+    assert record["chirality"] == "opposite"
+    assert record["U_tilde"] == pytest.approx(0.1501, rel=1e-3)
+
+
+def test_simulate_text_and_json_report_the_same_resolution_and_the_accuracy():
+    text = run("simulate", "--species", "culicoides_melleus", "--convergence").stdout
+    record = json.loads(run("simulate", "--species", "culicoides_melleus", "--convergence",
+                            "--json").stdout)
+    res = record["resolution"]
+    assert (f"{res['panels']} panels ({res['graded_panels']} after end grading) x 12 = "
+            f"{res['nodes']} nodes") in text
+    assert record["error_estimate"] < 1e-3 and record["converged"] is True
+    assert "accuracy     converged" in text
+    assert record["units"]["eta"].startswith("fraction")
+
+
+def test_too_few_modes_are_refused_with_the_allowed_range():
+    out = run("simulate", "--species", "culicoides_melleus", "--modes", "1")
+    assert out.returncode == 2 and "modes = 1 is out of range: allowed integer >= 2" in out.stderr

@@ -1,4 +1,4 @@
-"""Gait validation and the geometry of model.md §2."""
+"""Gait validation and the geometry of docs/model.md §2."""
 
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ def test_culicoides_preset_matches_model_md_reference_geometry():
     assert g.epsilon == pytest.approx(2.010e-3, rel=5e-4)
     assert g.c0 == pytest.approx(11.419, abs=5e-4)
     assert g.alpha == pytest.approx(0.97239, abs=1e-5)
-    # physical scales: k_m = 0.603 / um, time unit 20.7 ms (model.md §6)
+    # physical scales: k_m = 0.603 / um, time unit 20.7 ms (docs/model.md §6)
     assert g.k_m * 1e-6 == pytest.approx(0.603, abs=5e-4)
     assert 1.0 / (g.k_m * g.c_m) == pytest.approx(20.7e-3, abs=5e-5)
 
@@ -112,4 +112,4 @@ def test_travelling_major_wave_is_the_c0_shape_rotated_about_z():
 def test_length_changes_in_time_unless_whole_minor_waves():
     g = preset("culicoides_melleus", 1).superhelix
     lengths = [arc_length(g, t) for t in np.linspace(0, 2 * np.pi, 7)]
-    assert np.ptp(lengths) > 1e-3  # extensible kinematics (model.md §2)
+    assert np.ptp(lengths) > 1e-3  # extensible kinematics (docs/model.md §2)

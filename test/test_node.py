@@ -19,10 +19,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-from ros_graph import Graph
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import SetBool, Trigger
+from support.graph import Graph
+from support.monitor import TopicMonitor
 from visualization_msgs.msg import Marker
 
 from msg_adapters.cloud import cloud_arrays
@@ -30,11 +31,10 @@ from msg_adapters.stamps import from_time
 from msg_adapters.state import pose_arrays
 from superhelix_ros.model import preset
 from superhelix_ros.model.kinematics import quat_to_matrix
-from superhelix_ros.monitor import TopicMonitor
-from superhelix_ros.node import SwimmerNode
-from superhelix_ros.qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS
-from superhelix_ros.simulation import defaults, validate
-from superhelix_ros.simulation.config import preset_fields
+from superhelix_ros.ros.node import SwimmerNode
+from superhelix_ros.ros.qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS
+from superhelix_ros.runtime import defaults, validate
+from superhelix_ros.runtime.config import preset_fields
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TOPICS = {
@@ -98,9 +98,10 @@ def test_every_topic_arrives_with_its_type_frames_qos_and_rate(graph):
     assert {"overruns_total", "solve_time_s", "tick_time_mean_ms"} <= set(values)
     # reliability and durability as discovered over DDS; depth is not announced, so from the
     # publisher itself
-    expected = {"/swimmer/pose": (ReliabilityPolicy.RELIABLE, 10, swimmer._pose_pub),
-                "/swimmer/flagellum": (ReliabilityPolicy.BEST_EFFORT, 5, swimmer._cloud_pub),
-                "/clock": (ReliabilityPolicy.BEST_EFFORT, 1, swimmer._clock_pub)}
+    pubs = swimmer.topic_publishers
+    expected = {"/swimmer/pose": (ReliabilityPolicy.RELIABLE, 10, pubs["pose"]),
+                "/swimmer/flagellum": (ReliabilityPolicy.BEST_EFFORT, 5, pubs["flagellum"]),
+                "/clock": (ReliabilityPolicy.BEST_EFFORT, 1, pubs["clock"])}
     for topic, (reliability, depth, publisher) in expected.items():
         (info,) = mon.get_publishers_info_by_topic(topic)
         assert info.qos_profile.reliability == reliability, topic
@@ -110,7 +111,7 @@ def test_every_topic_arrives_with_its_type_frames_qos_and_rate(graph):
 
 def test_received_motion_matches_the_physics_core(graph):
     swimmer, mon = start(graph, real_time_factor=4.0)
-    prepared = swimmer._prepared
+    prepared = swimmer.runtime.prepared
     time.sleep(3.0)
     poses = mon.received["/swimmer/pose"].messages[:]
     first, last = poses[0], poses[-1]
@@ -139,7 +140,7 @@ def test_parameter_change_changes_the_motion_and_an_invalid_one_is_rejected(grap
     swimmer, mon = start(graph)
     client = AsyncParameterClient(mon, "swimmer")
     assert client.wait_for_services(10.0)
-    old = swimmer._prepared
+    old = swimmer.runtime.prepared
     # invalid: the whole-set check names the value and the limit; nothing changes
     for param, words in [(Parameter("R", value=0.0), ["R = 0", "allowed R > 0"]),
                          (Parameter("R", value=500.0), ["out of range", "500"])]:
@@ -149,12 +150,12 @@ def test_parameter_change_changes_the_motion_and_an_invalid_one_is_rejected(grap
     assert swimmer.get_parameter("R").value == old.gait.R
     after = time.monotonic()
     assert mon.wait_for("/swimmer/pose", 50, timeout=2.0, after=after)
-    assert swimmer._prepared is old
+    assert swimmer.runtime.prepared is old
     # valid: a chirality change re-derives the preset and is swapped in live
     (result,) = graph.wait(client.set_parameters([Parameter("chirality", value="same")])).results
     assert result.successful, result.reason
-    assert graph.until(lambda: swimmer.gait_changes == 1, timeout=10.0)
-    new = swimmer._prepared
+    assert graph.until(lambda: swimmer.runtime.gait_changes == 1, timeout=10.0)
+    new = swimmer.runtime.prepared
     assert new.gait.chirality == 1 and swimmer.get_parameter("R").value == new.gait.R
     assert new.gait.R != old.gait.R
     swapped = time.monotonic()
@@ -301,7 +302,7 @@ def test_run_settings_change_live_without_a_new_solve(graph):
     swimmer, mon = start(graph)
     client = AsyncParameterClient(mon, "swimmer")
     assert client.wait_for_services(10.0)
-    prepared = swimmer._prepared
+    prepared = swimmer.runtime.prepared
     result = graph.wait(client.set_parameters_atomically(
         [Parameter("publish_rate", value=50.0), Parameter("real_time_factor", value=2.0)])).result
     assert result.successful, result.reason
@@ -313,18 +314,18 @@ def test_run_settings_change_live_without_a_new_solve(graph):
     steps = np.diff([stamp(p) for p in mon.received["/swimmer/pose"].since(t0)]) / (2.0 / 50)
     assert np.allclose(steps, np.round(steps), atol=1e-6)  # on the new tick grid
     assert np.mean(np.round(steps) == 1) > 0.9  # a stalled machine may skip a tick (overrun)
-    assert swimmer._prepared is prepared and swimmer.gait_changes == 0
+    assert swimmer.runtime.prepared is prepared and swimmer.runtime.gait_changes == 0
 
 
 @pytest.mark.parametrize("text, words", [
     ("swimmer:\n  ros__parameters:\n    species: [oops\n", "Couldn't parse params file"),
-    ("swimmer:\n  ros__parameters:\n    R: 5\n", "expecting type 'DOUBLE'"),
+    ("swimmer:\n  ros__parameters:\n    R: 5\n", "R = 5 must be a float (write 5.0)"),
     ("swimmer:\n  ros__parameters:\n    a: 0.9\n    species: custom\n", "eps"),
 ])
 def test_malformed_params_file_exits_2_with_one_line(tmp_path, text, words):
     params = tmp_path / "params.yaml"
     params.write_text(text)
-    out = subprocess.run([sys.executable, "-m", "superhelix_ros.node", "--ros-args",
+    out = subprocess.run([sys.executable, "-m", "superhelix_ros.ros.node", "--ros-args",
                           "--params-file", str(params)], capture_output=True, text=True,
                          timeout=60)
     assert out.returncode == 2, out.stderr
@@ -336,12 +337,12 @@ def test_malformed_params_file_exits_2_with_one_line(tmp_path, text, words):
 def test_falling_behind_counts_overruns_and_never_publishes_a_stale_state(graph):
     swimmer, mon = start(graph)
     time.sleep(0.5)
-    before = swimmer.overruns
-    with swimmer._publishing:  # the machine stalls for 0.2 s
+    before = swimmer.runtime.clock.overruns
+    with swimmer.runtime.lock:  # the machine stalls for 0.2 s
         stalled = time.monotonic()
         time.sleep(0.2)
     assert mon.wait_for("/swimmer/pose", 20, after=stalled + 0.2)
-    assert swimmer.overruns - before >= 30
+    assert swimmer.runtime.clock.overruns - before >= 30
     poses = mon.received["/swimmer/pose"].since(stalled - 0.2)
     stamps = np.array([stamp(p) for p in poses])
     assert np.all(np.diff(stamps) > 0)

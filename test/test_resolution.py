@@ -1,4 +1,4 @@
-"""The default resolution is converged for every species preset (model.md §6)."""
+"""The default resolution is converged for every species preset (docs/model.md §6)."""
 
 from __future__ import annotations
 

@@ -10,8 +10,9 @@ import pytest
 from superhelix_ros.model import preset
 from superhelix_ros.model.kinematics import quat_to_matrix
 from superhelix_ros.model.swimming import PERIOD
-from superhelix_ros.simulation import ConfigError, Simulation, defaults, prepare, validate
-from superhelix_ros.simulation.config import CUSTOM, PARAMETERS, preset_fields
+from superhelix_ros.runtime import ConfigError, Simulation, defaults, prepare, validate
+from superhelix_ros.runtime.config import preset_fields
+from superhelix_ros.runtime.parameters import CUSTOM, PARAMETERS
 
 
 @pytest.fixture(scope="module")
@@ -26,14 +27,18 @@ def test_default_parameters_are_the_culicoides_opposite_preset_with_si_scales():
     assert cfg.gait == gait
     assert not cfg.dimensionless
     assert cfg.scales.velocity == pytest.approx(80e-6)
-    assert cfg.resolution.time_samples == 8
+    assert cfg.resolution.time_samples == 4  # the core's default: a bag and simulate agree
 
 
 @pytest.mark.parametrize("name, value, words", [
     ("R", 500.0, ["R = 500", "0 <= R <= 100"]),
     ("r", -0.1, ["r = -0.1", "0 <= r <= 1"]),
-    ("publish_rate", 0.5, ["publish_rate = 0.5", "1 <= publish_rate <= 1000"]),
-    ("modes", 3.5, ["modes = 3.5", "wrong type", "int"]),
+    ("publish_rate", 0.5, ["publish_rate = 0.5", "1.0 <= publish_rate <= 1000.0"]),
+    ("publish_rate", 500, ["publish_rate = 500 must be a float (write 500.0): allowed 1.0 <= "
+                           "publish_rate <= 1000.0"]),
+    ("modes", 3.5, ["modes = 3.5 must be an integer", "0 <= modes <= 1000"]),
+    ("species", 3, ["species = 3 must be a string", "culicoides_melleus"]),
+    ("publish_clock", 1, ["publish_clock = 1 must be a bool", "true or false"]),
     ("species", "homo_sapiens", ["species = 'homo_sapiens'", "culicoides_melleus", CUSTOM]),
     ("chirality", "left", ["chirality = 'left'", "same, opposite"]),
     ("model", "bem", ["model = 'bem'", "sbt, rft"]),
@@ -149,11 +154,13 @@ def test_flagellum_of_a_gait_with_major_wave_speed_uses_the_moving_shape():
     assert np.allclose(X, prep.scales.to_si_length(direct), rtol=0, atol=1e-12)
 
 
-def test_interpolated_force_density_matches_a_direct_solve(culicoides):
+@pytest.mark.parametrize("samples, tolerance", [(4, 2e-2), (8, 1e-4)])
+def test_interpolated_force_density_matches_a_direct_solve(samples, tolerance):
+    prep = prepare(validate(defaults() | {"time_samples": samples}))
     t = 0.41 * PERIOD
-    _, _, f = culicoides.body_flagellum(culicoides.scales.to_si_time(t), viscosity=1.0)
-    direct = culicoides.solver.solve(t).f * culicoides.scales.velocity
-    assert np.abs(f - direct).max() < 1e-3 * np.abs(direct).max()
+    _, _, f = prep.body_flagellum(prep.scales.to_si_time(t), viscosity=1.0)
+    direct = prep.solver.solve(t).f * prep.scales.velocity
+    assert np.abs(f - direct).max() < tolerance * np.abs(direct).max()
 
 
 def test_force_density_scales_with_viscosity(culicoides):

@@ -1,4 +1,4 @@
-"""SBT and RFT operators: prolate spheroid (model.md §5.1), convergence, definiteness,
+"""SBT and RFT operators: prolate spheroid (docs/model.md §5.1), convergence, definiteness,
 rigid-body resistance."""
 
 from __future__ import annotations
@@ -140,7 +140,7 @@ def test_graded_panels_reach_the_requested_end_width():
 
 @pytest.mark.parametrize("model", ["sbt", "rft"])
 def test_helix_resistance_is_symmetric_positive_definite(model):
-    R, _ = helix_resistance(3, 30.0, 0.005, model)
+    R, _ = helix_resistance(3, 30.0, 0.005, model=model)
     asym = np.abs(R - R.T).max() / np.abs(R).max()
     assert asym < 1e-10  # symmetric to round-off (measured ~1e-16)
     assert np.linalg.eigvalsh((R + R.T) / 2).min() > 0

@@ -55,7 +55,7 @@ def test_sweep_rows_match_direct_swims(tmp_path):
                      convergence=False)
     for row in rows:
         gait = gait_of(row)
-        res = swim(gait, row["model"])
+        res = swim(gait, model=row["model"])
         assert row["U_tilde"] == pytest.approx(res.U_tilde, rel=1e-12)
         assert row["eta"] == pytest.approx(res.eta, rel=1e-12)
 
@@ -72,7 +72,7 @@ def test_same_rows_serially_with_the_local_pool_and_on_dask(tmp_path):
     assert same_rows(serial, dask)
     # the files themselves end up identical but for the wall times
     assert same_rows(read_rows(tmp_path / "serial.csv")[0], read_rows(tmp_path / "dask.csv")[0])
-    assert all(r["status"] == "ok" and r["conv_estimate"] < 1e-2 for r in serial)
+    assert all(r["status"] == "ok" and r["error_estimate"] < 1e-2 for r in serial)
 
 
 SWEEP = ["sweep", "--grid", "R=1:4:7", "--grid", "r=0.2,0.4", "--set", "K=0.16", "--set",
@@ -111,21 +111,31 @@ def test_invalid_gait_point_is_a_failed_row_and_the_rest_complete(tmp_path, caps
     code = cli.main(["sweep", "--grid", "a=0.28,5", "--grid", "R=1,2", "--set", "K=0.16",
                      "--set", "r=0.3", "--set", "N=3", "--out", str(out), "--workers", "1",
                      "--no-convergence"])
-    assert code == 0
+    assert code == 1  # a sweep with failed points says so in its exit status
     rows = read_rows(out)[0]
     failed = [r for r in rows if r["status"] == "error"]
     assert len(rows) == 4 and len(failed) == 2
     assert all(r["a"] == 5.0 and "definiteness" in r["error"] for r in failed)
-    assert "2 failed" in capsys.readouterr().out
+    out_text, err_text = capsys.readouterr()
+    assert "2 failed" in out_text and err_text.count("failed: same sbt") == 2
     assert [c for c in COLUMNS if c not in rows[0]] == []
 
 
 def test_sweep_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     for args in (["--grid", "Q=1:2:3"], ["--model", "bem"], ["--species", "homo_sapiens"],
-                 ["--grid", "R=1,2", "--scheduler", "tcp://127.0.0.1:9"]):
+                 ["--species", "culicoides_melleus", "--grid", "R=1,2", "--scheduler",
+                  "tcp://127.0.0.1:9"]):
         code = cli.main(["sweep", *args, "--out", str(tmp_path / "x.csv")])
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2 and err[-1].startswith("superhelix: error: "), err
+
+
+def test_grid_without_every_gait_field_is_refused_before_it_starts(tmp_path, capsys):
+    out = tmp_path / "x.csv"
+    code = cli.main(["sweep", "--grid", "R=1,2", "--set", "K=0.16", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "missing r, N, a" in err[0], err
+    assert not out.exists()  # nothing started
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Swimming: lab frame, symmetries and the published behaviour of model.md §5."""
+"""Swimming: lab frame, symmetries and the published behaviour of docs/model.md §5."""
 
 from __future__ import annotations
 
@@ -96,11 +96,11 @@ def test_trig_interpolant_is_exact_at_samples_and_for_low_harmonics():
     assert interp.mean[0] == pytest.approx(1.0)
 
 
-# ---------------------------------------------------------------- model.md §5
+# ---------------------------------------------------------------- docs/model.md §5
 
 
 def test_regular_helix_does_not_swim():
-    """r = 0, c = 1: the travelling major wave is a rigid rotation (model.md §5.2)."""
+    """r = 0, c = 1: the travelling major wave is a rigid rotation (docs/model.md §5.2)."""
     g = Gait(R=1.5, K=0.2, r=0.0, c=1.0, N=3, a=0.25, chirality=1)
     res = swim(g)
     assert np.linalg.norm(res.U_mean) < 1e-8 * g.c
@@ -112,7 +112,7 @@ def test_regular_helix_does_not_swim():
 
 
 def test_lab_motion_does_not_depend_on_c_while_body_frame_does(culicoides_same):
-    """c = 0 vs c = 0.4 with direct solves at every stage (model.md §5.3)."""
+    """c = 0 vs c = 0.4 with direct solves at every stage (docs/model.md §5.3)."""
     g0 = culicoides_same
     g4 = g0.replace(c=0.4)
     res0 = swim(g0)
@@ -150,7 +150,7 @@ def test_swimmer_step_follows_the_general_integrator_for_c_nonzero(culicoides_sa
 
 
 def test_mirror_image_gait_swims_as_the_mirror_image():
-    """(K, χ) → (−K, −χ) reflects the superhelix in y (model.md §5.4): U → PU, Ω → −PΩ."""
+    """(K, χ) → (−K, −χ) reflects the superhelix in y (docs/model.md §5.4): U → PU, Ω → −PΩ."""
     a = Superhelix(1.4, 0.2, 0.35, 0.0, 2, 0.25, 1)
     b = Superhelix(1.4, -0.2, 0.35, 0.0, 2, 0.25, -1)
     P = np.diag([1.0, -1.0, 1.0])
@@ -180,9 +180,9 @@ def test_time_samples_needed_for_c0(culicoides_same):
 def test_rft_matches_small_amplitude_asymptotics(R, K, N, chi):
     g = Gait(R=R, K=K, r=0.01, c=0, N=N, a=1.0, chirality=chi)
     g = g.replace(a=1e-3 * g.length)  # ε = 1e-3
-    res = swim(g, "rft")
+    res = swim(g, model="rft")
     formula = small_amplitude_speed(R, K, 0.01, N, chi, res.c0)
-    # the formula is the body-frame period mean of U_z (model.md §4)
+    # the formula is the body-frame period mean of U_z (docs/model.md §4)
     assert rel(res.Ub_mean[2], formula) < 0.02
     assert rel(res.U_tilde, abs(formula)) < 0.02
 
@@ -203,7 +203,7 @@ def test_same_chirality_swims_against_the_wave(R, r):
 
 
 CONVERGED = {
-    # model.md §6: (U~, eta, <U_z>) from a converged independent solver
+    # docs/model.md §6: (U~, eta, <U_z>) from a converged independent solver
     ("culicoides_melleus", 1): (0.05126, 0.003081, -0.05125),
     ("culicoides_melleus", -1): (0.1501, 0.01488, -0.1501),
     ("tenebrio_molitor", 1): (0.4260, 0.01379, -0.3649),
@@ -226,7 +226,7 @@ def test_species_reproduce_converged_and_published_values(name, chi):
     assert res.Uz_mean == pytest.approx(uz, rel=0.01)
     Up, etap = PUBLISHED[name, chi]
     assert rel(res.U_tilde, Up) < 0.08
-    # η+ of Tenebrio is published as 1.2 % but the converged reference of model.md is
+    # η+ of Tenebrio is published as 1.2 % but the converged reference of docs/model.md is
     # 1.379 % (15 % apart): there the converged value is the one to match (checked above)
     if (name, chi) != ("tenebrio_molitor", 1):
         assert rel(res.eta, etap) < 0.08
@@ -236,20 +236,20 @@ def test_tenebrio_opposite_sbt_changes_sign_of_uz_and_rft_does_not():
     """Species preset with r varied: SBT's ⟨U_z⟩ changes sign near r ≈ 0.1, RFT's never (§5.6)."""
     sbt = {r: swim(preset("tenebrio_molitor", -1, r=r)).Uz_mean for r in (0.05, 0.29)}
     assert sbt[0.05] < 0 < sbt[0.29]
-    rft = [swim(preset("tenebrio_molitor", -1, r=r), "rft").Uz_mean
+    rft = [swim(preset("tenebrio_molitor", -1, r=r), model="rft").Uz_mean
            for r in (0.05, 0.15, 0.29, 0.5)]
     assert all(u < 0 for u in rft) or all(u > 0 for u in rft)
 
 
 def test_culicoides_rft_close_to_sbt_for_opposite_and_about_double_for_same():
-    ratio = {chi: swim(preset("culicoides_melleus", chi), "rft").U_tilde
+    ratio = {chi: swim(preset("culicoides_melleus", chi), model="rft").U_tilde
              / swim(preset("culicoides_melleus", chi)).U_tilde for chi in (1, -1)}
     assert abs(ratio[-1] - 1) < 0.15
     assert 1.6 < ratio[1] < 2.6
 
 
 def test_exact_screw_limit_versus_slow_finite_time_average_for_megaselia():
-    """model.md §4: for Megaselia (same chirality) |x(t)|/t after 10 periods overestimates the
+    """docs/model.md §4: for Megaselia (same chirality) |x(t)|/t after 10 periods overestimates the
     speed by tens of percent; the repeated screw converges to the exact limit we report."""
     res = swim(preset("megaselia_scalaris", "same"))
     rot, dx = res.screw.rotation, res.screw.x

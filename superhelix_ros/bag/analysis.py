@@ -8,13 +8,13 @@ first ``sensor_msgs/PointCloud2`` topic. Times are the header stamps (simulation
 * mean lab velocity ``(x(t_end) - x(t_0)) / (t_end - t_0)`` from the poses (after the last
   reset, if the stamps jump back);
 * mean body-frame U and Ω: time averages (trapezoid rule over the stamps) of the twists;
-* lab-frame velocity ``E(q) U`` against time, for the plot (model.md §4, the paper's
+* lab-frame velocity ``E(q) U`` against time, for the plot (docs/model.md §4, the paper's
   kinematics figure).
 """
 
 from __future__ import annotations
 
-import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,12 +27,17 @@ from msg_adapters.stamps import from_time
 from msg_adapters.state import pose_arrays
 
 from ..model.kinematics import quat_to_matrix
+from ..model.record import RunRecord
 from ..pyplot import pyplot
 from .errors import BagError
 from .reader import decode, message_class, open_bag
 from .writer import METADATA_NAME
 
-__all__ = ["BagData", "load", "summarize", "plot"]
+__all__ = ["BagData", "load", "summarize", "plot", "MIN_BEATS"]
+
+#: A bag spanning fewer beat periods than this gives a lab velocity that is not yet the
+#: long-time mean (the within-beat oscillation dominates): analyze warns.
+MIN_BEATS = 3.0
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "nav_msgs/msg/Odometry")
 TWIST_TYPES = ("geometry_msgs/msg/TwistStamped", "nav_msgs/msg/Odometry")
@@ -57,6 +62,7 @@ class BagData:
     U: np.ndarray
     Omega: np.ndarray
     clouds: list[tuple[float, dict[str, np.ndarray]]]
+    record: RunRecord | None = None
     pose_topic: str = ""
     twist_topic: str = ""
     cloud_topic: str = ""
@@ -72,16 +78,6 @@ def _pick(types: dict[str, str], wanted: tuple[str, ...], given: str | None) -> 
             return sorted(matches, key=lambda t: (not t.endswith(kind.split("/")[-1].lower()),
                                                   t))[0]
     return ""
-
-
-def _run_metadata(records: dict[str, str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in records.items():
-        try:
-            out[key] = json.loads(value)
-        except ValueError:
-            out[key] = value
-    return out
 
 
 def load(path: str | os.PathLike, pose_topic: str | None = None,
@@ -141,10 +137,13 @@ def load(path: str | os.PathLike, pose_topic: str | None = None,
             warnings.append(f"skipped a cloud on {raw.topic}: {err}")
     t = np.array([p[0] for p in poses])
     duration = 0.0 if first is None else (last - first) * 1e-9
+    record, run = RunRecord.from_metadata(bag.topic_metadata(METADATA_NAME))
+    if run and record is None:
+        warnings.append(f"the {METADATA_NAME} metadata record of {path} is incomplete or "
+                        "damaged: the gait and the core's mean velocity are unknown")
     return BagData(
         path=Path(path), duration=duration, counts=dict(bag.counts),
-        types={k: v["type"] for k, v in bag.topics.items()},
-        run=_run_metadata(bag.topic_metadata(METADATA_NAME)),
+        types={k: v["type"] for k, v in bag.topics.items()}, run=run, record=record,
         t=t, positions=np.array([p[1] for p in poses]).reshape(-1, 3),
         quaternions=np.array([p[2] for p in poses]).reshape(-1, 4),
         twist_t=np.array([w[0] for w in twists]), U=np.array([w[1] for w in twists]).reshape(-1, 3),
@@ -165,12 +164,34 @@ def _time_mean(t: np.ndarray, values: np.ndarray) -> np.ndarray | None:
     return np.trapezoid(values, t, axis=0) / (t[-1] - t[0])
 
 
+def _dimensionless(data: BagData) -> bool:
+    return data.run.get("dimensionless") is True
+
+
+def units(data: BagData) -> dict[str, str]:
+    """The units of a bag's numbers: SI (REP-103), or the model's for a dimensionless run."""
+    if _dimensionless(data):
+        return {"time": "1/(c_m k_m)", "length": "1/k_m", "velocity": "c_m",
+                "angular_velocity": "c_m k_m"}
+    return {"time": "s", "length": "m", "velocity": "m/s", "angular_velocity": "rad/s"}
+
+
+def beat_period(data: BagData) -> float | None:
+    """The beat period 2π/(c_m k_m) in the bag's time unit (None without run metadata)."""
+    if _dimensionless(data):
+        return 2 * math.pi
+    scales = (data.record.scales if data.record else None) or {}
+    return 2 * math.pi * scales["time_s"] if "time_s" in scales else None
+
+
 def summarize(data: BagData) -> dict[str, Any]:
-    """Duration, counts, mean lab velocity and speed (poses), mean body U and Ω (twists), and
-    the gait stored in the bag (JSON-ready; None where the bag lacks the data)."""
+    """Duration, counts, mean lab velocity and speed (poses), mean body U and Ω (twists), the
+    beats spanned, the units (``units``) and the run's record (JSON-ready; None where the bag
+    lacks the data). ``warnings`` include a span of fewer than :data:`MIN_BEATS` beats."""
     out: dict[str, Any] = {"bag": str(data.path), "duration_s": data.duration,
                            "counts": data.counts, "pose_topic": data.pose_topic or None,
-                           "twist_topic": data.twist_topic or None}
+                           "twist_topic": data.twist_topic or None,
+                           "dimensionless": _dimensionless(data), "units": units(data)}
     mean_u = speed = sim_span = None
     if len(data.t) >= 2:
         seg = _last_segment(data.t)
@@ -179,7 +200,7 @@ def summarize(data: BagData) -> dict[str, Any]:
             sim_span = float(t[-1] - t[0])
             mean_u = (x[-1] - x[0]) / sim_span
             speed = float(np.linalg.norm(mean_u))
-    out["sim_time_span_s"] = sim_span
+    out["sim_time_span"] = sim_span
     out["mean_lab_velocity"] = None if mean_u is None else mean_u.tolist()
     out["mean_speed"] = speed
     body_u = body_w = None
@@ -189,8 +210,23 @@ def summarize(data: BagData) -> dict[str, Any]:
         body_w = _time_mean(data.twist_t[seg], data.Omega[seg])
     out["mean_body_velocity"] = None if body_u is None else body_u.tolist()
     out["mean_body_angular_velocity"] = None if body_w is None else body_w.tolist()
-    out["run"] = data.run or None
-    out["warnings"] = data.warnings
+    period = beat_period(data)
+    out["beats"] = None if period is None or sim_span is None else sim_span / period
+    warnings = list(data.warnings)
+    if out["beats"] is not None and out["beats"] < MIN_BEATS:
+        warnings.append(f"the poses span {out['beats']:.2f} beat periods (< {MIN_BEATS:g}): the "
+                        "lab velocity from the first and last pose is not the long-time mean; "
+                        "record longer")
+    out["accuracy"] = None
+    rec = data.record
+    core = None if rec is None else (rec.U_mean if _dimensionless(data) else rec.U_mean_si)
+    if core is not None and mean_u is not None and np.linalg.norm(core) > 0:
+        gap = float(np.linalg.norm(mean_u - np.array(core)) / np.linalg.norm(core))
+        out["lab_vs_core_relative"] = gap
+        out["accuracy"] = (f"<U> lab is {100 * gap:.2g} % from the core's long-time mean (the "
+                           "finite span: the within-beat excursion over the span, ~1/duration)")
+    out["run"] = data.record.as_json() if data.record else None
+    out["warnings"] = warnings
     return out
 
 
@@ -209,36 +245,93 @@ def lab_velocity(data: BagData) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(0), np.zeros((0, 3))
 
 
+def _equal_3d(ax, points: np.ndarray) -> None:
+    """Equal scale on the three axes of a 3-D plot (a cube around the points)."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre, half = (lo + hi) / 2, max(float((hi - lo).max()) / 2, 1e-12)
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+        setter(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1))
+
+
 def plot(data: BagData, out: str | os.PathLike) -> Path:
-    """PNG with the 3-D trajectory, lab-frame velocity components against time and one
-    flagellum snapshot (µm, µm/s for SI bags)."""
+    """PNG of a run: the trajectory at equal scale (start, end, mean velocity), the lab-frame
+    velocity E(q)U over the last beats with the run's means, and the last flagellum at equal
+    scale coloured by arc length (µm and µm/s for SI bags, model units otherwise)."""
     plt = pyplot("--plot")
-    si = data.run.get("dimensionless") is not True
-    scale, unit = (1e6, "µm") if si else (1.0, "")
-    fig = plt.figure(figsize=(15, 4.8))
+    from matplotlib.ticker import MaxNLocator
+
+    dimensionless = _dimensionless(data)
+    scale, unit, vunit = (1.0, "1/k_m", "c_m") if dimensionless else (1e6, "µm", "µm/s")
+    tunit = "1/(c_m k_m)" if dimensionless else "s"
+    summary = summarize(data)
+    period = beat_period(data)
+    fig = plt.figure(figsize=(16, 5.6))
+    # trajectory
     ax = fig.add_subplot(1, 3, 1, projection="3d")
     if len(data.positions):
-        p = data.positions * scale
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=0.8)
-    ax.set(title="trajectory", xlabel=f"x {unit}", ylabel=f"y {unit}", zlabel=f"z {unit}")
+        p = data.positions[_last_segment(data.t)] * scale
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.0, color="tab:blue")
+        ax.scatter(*p[0], color="tab:green", s=40, label="start", depthshade=False)
+        ax.scatter(*p[-1], color="tab:red", s=40, label="end", depthshade=False)
+        if summary["mean_lab_velocity"] is not None and summary["sim_time_span"]:
+            u = np.array(summary["mean_lab_velocity"]) * scale
+            d = u * summary["sim_time_span"] * 0.5
+            ax.quiver(*p[0], *d, color="k", lw=1.5, arrow_length_ratio=0.15,
+                      label=f"mean velocity ({np.linalg.norm(u):.3g} {vunit})")
+        _equal_3d(ax, p)
+        ax.legend(loc="upper left", fontsize=8, frameon=False)
+    ax.set(title="trajectory (equal scale)", xlabel=f"x ({unit})", ylabel=f"y ({unit})",
+           zlabel=f"z ({unit})")
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(4))
+    # lab-frame velocity over the last beats, with the run's means
     ax = fig.add_subplot(1, 3, 2)
     t, v = lab_velocity(data)
-    for i, name in enumerate("xyz"):
-        if len(t):
-            ax.plot(t, v[:, i] * scale, lw=0.8, label=f"$U_{name}$")
-    ax.set(title="lab-frame velocity", xlabel="t (s)", ylabel=f"{unit}/s" if si else "")
-    ax.legend(loc="upper right")
+    if len(t):
+        show = t >= t[-1] - 3 * period if period else np.ones(len(t), bool)
+        x_axis = (t - t[show][0]) / period if period else t
+        for i, (name, color) in enumerate(zip("xyz", ("tab:blue", "tab:orange", "tab:green"),
+                                              strict=True)):
+            mean = np.trapezoid(v[:, i], t) / (t[-1] - t[0]) if t[-1] > t[0] else v[0, i]
+            ax.plot(x_axis[show], v[show, i] * scale, lw=1.0, color=color, label=f"$U_{name}$")
+            ax.axhline(mean * scale, color=color, ls="--", lw=1.0)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
+    ax.axhline(0, color="0.7", lw=0.6)
+    ax.set(title="lab-frame velocity E(q)U: last 3 beats; dashed: run mean",
+           xlabel="t (beat periods)" if period else f"t ({tunit})", ylabel=f"velocity ({vunit})")
+    ax.title.set_fontsize(10)
+    # the flagellum
     ax = fig.add_subplot(1, 3, 3, projection="3d")
     if data.clouds:
         stamp, c = data.clouds[-1]
-        ax.plot(c["x"] * scale, c["y"] * scale, c["z"] * scale, lw=1.2, color="tab:orange")
-        ax.set_aspect("equal")
-        ax.set_title(f"flagellum at t = {stamp:.3f} s")
-    ax.set(xlabel=f"x {unit}", ylabel=f"y {unit}", zlabel=f"z {unit}")
-    gait = data.run.get("species")
-    fig.suptitle(f"{data.path.name}" + (f": {gait} {data.run.get('chirality', '')}"
-                                        if gait else ""))
-    fig.tight_layout()
+        pts = np.stack([c["x"], c["y"], c["z"]], axis=1) * scale
+        ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=c.get("s", np.arange(len(pts))), s=2,
+                   cmap="viridis", depthshade=False)
+        ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], lw=0.5, color="0.4")
+        _equal_3d(ax, pts)
+        ax.set_title(f"flagellum at t = {stamp:.3f} {tunit} (equal scale; colour: arc length)",
+                     fontsize=10)
+    ax.set(xlabel=f"x ({unit})", ylabel=f"y ({unit})", zlabel=f"z ({unit})")
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(4))
+    rec = data.record
+    title = data.path.name + (f": {rec.species or 'custom gait'}, {rec.chirality} chirality, "
+                              f"{rec.model.upper()}" if rec else "")
+    fig.suptitle(title)
+    beats = summary["beats"]
+    core = None
+    if rec is not None:
+        core = rec.U_tilde if dimensionless else (
+            float(np.linalg.norm(rec.U_mean_si)) * scale if rec.U_mean_si else None)
+    caption = (f"{summary['duration_s']:.1f} s recorded"
+               + (f", {beats:.1f} beats" if beats is not None else "")
+               + (f"; core long-time speed {core:.3g} {vunit}" if core is not None else "")
+               + (f"; measured from the poses {summary['mean_speed'] * scale:.3g} {vunit}"
+                  if summary["mean_speed"] else "")
+               + (" (model units: no physical scales)" if dimensionless else ""))
+    fig.text(0.5, 0.01, caption, ha="center", fontsize=9)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     out = Path(out)
     try:
         fig.savefig(out, dpi=110)

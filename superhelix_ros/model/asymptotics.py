@@ -1,4 +1,4 @@
-"""Small-amplitude (r ≪ 1) resistive-force-theory speed of a superhelix (model.md §5.5)."""
+"""Small-amplitude (r ≪ 1) resistive-force-theory speed of a superhelix (docs/model.md §5.5)."""
 
 from __future__ import annotations
 

@@ -9,7 +9,8 @@ import numpy as np
 
 from .gait import Gait
 from .resolution import Resolution, definiteness_limit
-from .swimming import make_solver, swim
+from .solvers import make_solver
+from .swimming import swim
 
 __all__ = ["convergence_report"]
 
@@ -19,11 +20,11 @@ def _rel(a: np.ndarray | float, b: np.ndarray | float) -> float:
     return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
 
 
-def convergence_report(gait: Gait, model: str = "sbt", resolution: Resolution | None = None,
+def convergence_report(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None,
                        factor: float = 1.3) -> dict[str, Any]:
     """Relative changes of (U, Ω) at t = 0 and of Ũ, η when modes (capped at the definiteness
     limit), panels and time samples are refined by ``factor`` (modes and panels) and +2."""
-    base_solver = make_solver(gait, model, resolution)
+    base_solver = make_solver(gait, model=model, resolution=resolution)
     base = base_solver.resolution
     limit = definiteness_limit(base_solver.epsilon)
     finer = {
@@ -34,15 +35,15 @@ def convergence_report(gait: Gait, model: str = "sbt", resolution: Resolution | 
     if finer["modes"].modes > limit and model == "sbt":
         finer["modes"] = Resolution(limit, finer["modes"].panels, base.order, base.time_samples)
     ref_sol = base_solver.solve(0.0)
-    ref_swim = swim(gait, model, base)
+    ref_swim = swim(gait, model=model, resolution=base)
     report: dict[str, Any] = {"resolution": base.as_dict(), "definiteness_limit": limit,
                               "changes": {}}
     for key, res in finer.items():
         if key == "modes" and res.modes == base.modes:
             report["changes"][key] = None
             continue
-        sol = make_solver(gait, model, res).solve(0.0)
-        sw = swim(gait, model, res)
+        sol = make_solver(gait, model=model, resolution=res).solve(0.0)
+        sw = swim(gait, model=model, resolution=res)
         report["changes"][key] = {
             "resolution": res.as_dict(),
             "U": _rel(sol.U, ref_sol.U),

@@ -2,7 +2,7 @@
 modes, the force- and torque-free closure, the resistance matrix and the solution record.
 
 A solver is a linear *force operator* ``v ↦ f`` (velocity of the centreline → force per length
-exerted by the fluid on the filament, model.md §3 sign). With the six rigid modes
+exerted by the fluid on the filament, docs/model.md §3 sign). With the six rigid modes
 ``V_j = e_j`` and ``V_{3+j} = e_j × X`` the closure is
 
     f = F[∂X/∂t] + Σ_j ξ_j F[V_j],     ∫ f·V_i ds = 0 (i = 1..6),
@@ -13,7 +13,6 @@ torque about the origin exerted *on the fluid* by the rigid motion ξ = (U, Ω),
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -22,6 +21,7 @@ import numpy as np
 from .geometry import Centreline, arc_length
 from .quadrature import Discretisation
 from .resolution import GRADING, Resolution, check_modes
+from .slenderness import drag_coefficients, log_parameter
 
 __all__ = ["Snapshot", "Solution", "FilamentSolver", "rigid_modes"]
 
@@ -78,7 +78,7 @@ class FilamentSolver(ABC):
     """Common part of :class:`SbtSolver` and :class:`RftSolver` (see the module docstring).
 
     The discretisation is built once from the resolution and reused at every time.
-    ``ε = a / L(0)`` and ``c0 = -ln(ε² e)`` are fixed for the run (model.md §6).
+    ``ε = a / L(0)`` and ``c0 = -ln(ε² e)`` are fixed for the run (docs/model.md §6).
     """
 
     model: str = ""
@@ -88,9 +88,8 @@ class FilamentSolver(ABC):
         self.resolution = resolution
         self.length0 = arc_length(curve, 0.0)
         self.epsilon = curve.radius / self.length0
-        self.c0 = -math.log(self.epsilon**2 * math.e)
-        self.xi_par = 4 * math.pi / self.c0
-        self.xi_perp = 8 * math.pi / (2 + self.c0)
+        self.c0 = log_parameter(self.epsilon)
+        self.xi_par, self.xi_perp = drag_coefficients(self.c0)
         self._check_resolution()
         lp = curve.param_length
         self.disc = Discretisation.build(

@@ -1,4 +1,5 @@
-"""The gait: an immutable, validated set of dimensionless superhelix parameters (model.md §1)."""
+"""The gait: an immutable, validated set of dimensionless superhelix parameters
+(docs/model.md §1)."""
 
 from __future__ import annotations
 
@@ -7,27 +8,18 @@ from dataclasses import asdict, dataclass, replace
 from functools import cached_property
 from typing import Any
 
+from .chirality import Chirality
 from .errors import GaitError
 from .geometry import Superhelix, arc_length
+from .slenderness import EPS_MAX, log_parameter
 
-__all__ = ["Gait", "EPS_MAX", "CHIRALITY_NAMES", "parse_chirality"]
+__all__ = ["Gait", "GAIT_FIELDS"]
 
-#: Largest slenderness ε = a/L accepted: SBT is an expansion in ε and loses meaning beyond.
-EPS_MAX = 0.05
-
-#: Chirality names used on the command line and in presets (+1 same, −1 opposite).
-CHIRALITY_NAMES = {"same": 1, "opposite": -1, "+": 1, "-": -1, "+1": 1, "-1": -1}
-
-
-def parse_chirality(value: Any) -> int:
-    """``+1``/``"same"`` → +1, ``-1``/``"opposite"`` → −1; anything else raises GaitError."""
-    if isinstance(value, str):
-        key = value.strip().lower()
-        if key in CHIRALITY_NAMES:
-            return CHIRALITY_NAMES[key]
-    elif not isinstance(value, bool) and value in (1, -1):
-        return int(value)
-    raise GaitError(f"chirality = {value!r} is not allowed: use +1 ('same') or -1 ('opposite')")
+#: The six dimensionless shape fields of a gait, in the order they are printed.
+GAIT_FIELDS = ("R", "K", "r", "c", "N", "a")
+#: Most minor waves a gait may carry: beyond, no resolution fits in memory (the default needs
+#: about 4.5 Legendre modes per wave) and even the arc length would be costly to compute.
+MAX_MINOR_WAVES = 10_000
 
 
 def _finite(name: str, value: Any) -> float:
@@ -43,23 +35,18 @@ def _finite(name: str, value: Any) -> float:
 
 
 @dataclass(frozen=True)
-class Gait:
-    """Dimensionless superhelix gait (model.md §1), validated on construction.
+class Gait(Superhelix):
+    """Dimensionless superhelix gait (docs/model.md §1), validated on construction.
 
     R major amplitude ``A_M k_m`` (> 0); K wavenumber ratio ``k_M/k_m`` (> 0); r amplitude ratio
     ``A_m/A_M`` (0 ≤ r ≤ 1); c wave-speed ratio ``c_M/c_m`` (finite); N major wavelengths on the
     body (> 0); a radius ``a_r k_m`` (> 0, with ``ε = a/L(0) ≤ EPS_MAX``); chirality +1 (same)
-    or −1 (opposite). Optional physical scales: ``k_m`` minor wavenumber in 1/m and ``c_m`` minor
-    wave speed in m/s (see :mod:`superhelix_ros.model.units`).
+    or −1 (opposite), a :class:`Chirality`. Optional physical scales: ``k_m`` minor
+    wavenumber in 1/m and ``c_m`` minor wave speed in m/s (see :mod:`.units`). A gait is the
+    :class:`Superhelix` of its fields, validated (the shape fields are declared there).
     """
 
-    R: float
-    K: float
-    r: float
-    c: float
-    N: float
-    a: float
-    chirality: int = 1
+    chirality: Chirality = Chirality.SAME
     k_m: float | None = None
     c_m: float | None = None
 
@@ -77,7 +64,7 @@ class Gait:
             if not ok(value):
                 raise GaitError(f"{name} = {value:g} is out of range: allowed {allowed}")
             object.__setattr__(self, name, value)
-        object.__setattr__(self, "chirality", parse_chirality(self.chirality))
+        object.__setattr__(self, "chirality", Chirality.parse(self.chirality))
         for name in ("k_m", "c_m"):
             value = getattr(self, name)
             if value is not None:
@@ -85,6 +72,12 @@ class Gait:
                 if value <= 0:
                     raise GaitError(f"{name} = {value:g} is out of range: allowed {name} > 0")
                 object.__setattr__(self, name, value)
+        waves = self.minor_waves
+        if waves > MAX_MINOR_WAVES:
+            raise GaitError(
+                f"this gait has {waves:.3g} minor waves on the body (L' = 2 pi N/(alpha K) = "
+                f"{self.param_length:.3g}): allowed at most {MAX_MINOR_WAVES} (raise K or "
+                "lower N)")
         eps = self.epsilon
         if eps > EPS_MAX:
             raise GaitError(
@@ -92,20 +85,31 @@ class Gait:
                 f" for slender body theory: allowed eps <= {EPS_MAX}"
             )
 
+    @classmethod
+    def from_preset(cls, species: str, chirality: Chirality | str | int, **overrides: float
+                    ) -> Gait:
+        """The simulation gait of a species preset, with the 2-D → 3-D minor-wavelength
+        correction applied (docs/model.md §6); ``overrides`` are simulation values."""
+        from .species import preset
+
+        return preset(species, chirality, **overrides)
+
+    @classmethod
+    def from_fields(cls, chirality: Chirality | str | int, **fields: float | None) -> Gait:
+        """A gait given field by field (simulation values, no correction): R, K, r, N, a are
+        needed, c defaults to 0; a missing field raises GaitError naming it."""
+        fields = {k: v for k, v in fields.items() if v is not None}
+        missing = [k for k in GAIT_FIELDS if k not in fields and k != "c"]
+        if missing:
+            raise GaitError(f"without a species every gait field is needed: missing "
+                            f"{', '.join(missing)}")
+        fields.setdefault("c", 0.0)
+        return cls(chirality=chirality, **fields)
+
     @property
     def superhelix(self) -> Superhelix:
         """The centreline of this gait (body frame)."""
         return Superhelix(self.R, self.K, self.r, self.c, self.N, self.a, self.chirality)
-
-    @property
-    def alpha(self) -> float:
-        """``α = 1/sqrt(1 + R²K²)``."""
-        return self.superhelix.alpha
-
-    @property
-    def param_length(self) -> float:
-        """``L' = 2πN/(αK)``."""
-        return self.superhelix.param_length
 
     @cached_property
     def length(self) -> float:
@@ -114,13 +118,13 @@ class Gait:
 
     @property
     def epsilon(self) -> float:
-        """Slenderness ``ε = a / L(0)`` (model.md §3, §6)."""
+        """Slenderness ``ε = a / L(0)`` (docs/model.md §3)."""
         return self.a / self.length
 
     @property
     def c0(self) -> float:
-        """``c0 = -ln(ε² e)``."""
-        return -math.log(self.epsilon**2 * math.e)
+        """``c0 = -ln(ε² e)`` (:func:`~.slenderness.log_parameter`)."""
+        return log_parameter(self.epsilon)
 
     @property
     def minor_waves(self) -> float:
@@ -143,6 +147,8 @@ class Gait:
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain dict of all fields (JSON-ready)."""
-        return asdict(self)
+        """Plain dict of all fields (JSON-ready; chirality as ``same``/``opposite``)."""
+        out = asdict(self)
+        out["chirality"] = self.chirality.label
+        return out
 

@@ -1,4 +1,4 @@
-"""Centrelines: the superhelix of model.md §2 and the rigid test bodies (straight rod, helix).
+"""Centrelines: the superhelix of docs/model.md §2 and the rigid test bodies (straight rod, helix).
 
 This is the one place that builds geometry. Every centreline offers the same small interface,
 used by the solvers: ``param_length`` (the parameter interval ``[0, L']``), ``radius`` (the
@@ -58,7 +58,7 @@ def arc_length(curve: Centreline, t: float = 0.0, per_unit: float = 2.0) -> floa
 
 @dataclass(frozen=True)
 class Superhelix:
-    """The superhelical centreline of model.md §2, in the body frame.
+    """The superhelical centreline of docs/model.md §2, in the body frame.
 
     ``φ = K(α s' - c t)``, ``ψ = s' - t``, ``X = H + rR cos ψ n̂ + χ rR sin ψ b̂`` with the major
     helix ``H = (R cos φ, R sin φ, α s')``, normal ``n̂ = -(cos φ, sin φ, 0)`` and binormal
@@ -89,7 +89,7 @@ class Superhelix:
         return self.a
 
     def evaluate(self, sp: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """X, ∂X/∂s' and ∂X/∂t at parameters ``sp`` and time ``t`` (model.md §2)."""
+        """X, ∂X/∂s' and ∂X/∂t at parameters ``sp`` and time ``t`` (docs/model.md §2)."""
         R, K, r, chi, al = self.R, self.K, self.r, self.chirality, self.alpha
         sp = np.asarray(sp, dtype=float)
         phi = K * (al * sp - self.c * t)

@@ -1,4 +1,4 @@
-"""Lab-frame kinematics on SE(3) (model.md §4): quaternions, the exact exponential map and a
+"""Lab-frame kinematics on SE(3) (docs/model.md §4): quaternions, the exact exponential map and a
 fourth-order Magnus (Lie-group) step, and the long-time limit of a periodic screw motion.
 
 The body frame ``E`` evolves by ``dE/dt = E [Ω]×`` (Ω in body components) and the body origin by

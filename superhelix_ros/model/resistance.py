@@ -9,13 +9,12 @@ import numpy as np
 from .errors import GaitError
 from .geometry import RigidHelix
 from .resolution import Resolution, default_resolution
-from .rft import RftSolver
-from .sbt import SbtSolver
+from .solvers import make_solver
 
 __all__ = ["helix_resistance"]
 
 
-def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, model: str = "sbt",
+def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, *, model: str = "sbt",
                      modes: int | None = None) -> tuple[np.ndarray, Resolution]:
     """6×6 resistance matrix of the rigid helix of :class:`RigidHelix` (arc length 2, μ = 1):
     (U, Ω) → force and torque about the origin exerted on the fluid."""
@@ -28,5 +27,5 @@ def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, model: st
             raise GaitError(f"{name} = {value:g} is out of range: allowed {allowed}")
     curve = RigidHelix(turns, math.radians(pitch_angle_deg), 2.0 * eps)
     resolution = default_resolution(turns, eps, modes=modes)
-    solver = {"sbt": SbtSolver, "rft": RftSolver}[model](curve, resolution)
+    solver = make_solver(curve, model=model, resolution=resolution)
     return solver.resistance(0.0), resolution

@@ -1,6 +1,6 @@
 """Resolution of the Galerkin method: Legendre modes, quadrature panels, time samples.
 
-The minor waves set the resolution (model.md §3): the default is proportional to the number of
+The minor waves set the resolution (docs/model.md §3): the default is proportional to the number of
 minor waves on the body, ``L'/2π``, with modes capped by the definiteness limit of the SBT
 operator (on a straight rod the tangential eigenvalue of mode n is ``2(c0 - L_n)``, which turns
 negative near ``n ≈ 0.34/ε``).
@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 
 from .errors import ResolutionError
 from .quadrature import log_eigenvalues
+from .slenderness import log_parameter
 
 __all__ = ["Resolution", "definiteness_limit", "check_modes", "default_resolution"]
 
@@ -48,7 +49,7 @@ class Resolution:
     time_samples: int = TIME_SAMPLES
 
     def __post_init__(self) -> None:
-        for name, low in (("modes", 1), ("panels", 1), ("order", 2), ("time_samples", 1)):
+        for name, low in (("modes", 2), ("panels", 1), ("order", 2), ("time_samples", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ResolutionError(
@@ -69,7 +70,7 @@ class Resolution:
 def definiteness_limit(epsilon: float) -> int:
     """Largest number of modes M such that every mode n < M has ``L_n < c0``, i.e. a positive
     tangential eigenvalue ``2(c0 - L_n)`` of the straight-rod SBT operator."""
-    c0 = -math.log(epsilon**2 * math.e)
+    c0 = log_parameter(epsilon)
     n = 1
     while True:
         n *= 2

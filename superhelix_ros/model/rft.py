@@ -1,4 +1,4 @@
-"""Resistive force theory (model.md §3): the local part of SBT only,
+"""Resistive force theory (docs/model.md §3): the local part of SBT only,
 ``f = -[ξ∥ t̂t̂ + ξ⊥ (I - t̂t̂)] v`` with ``ξ∥ = 4π/c0`` and ``ξ⊥ = 8π/(2 + c0)``."""
 
 from __future__ import annotations

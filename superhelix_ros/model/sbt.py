@@ -1,4 +1,4 @@
-"""Johnson's slender body theory by the Legendre Galerkin method (model.md §3).
+"""Johnson's slender body theory by the Legendre Galerkin method (docs/model.md §3).
 
 ``8π v = -Λ[f] - K[f]`` with f expanded in ``P_n(2s/L - 1)``, n < M, tested against every
 ``P_m``. The finite-part integral of K is diagonal (eigenvalues ``-L_n``); the bounded remainder

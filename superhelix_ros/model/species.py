@@ -1,4 +1,4 @@
-"""Species presets (model.md §6): the dimensional table, the published dimensionless inputs and
+"""Species presets (docs/model.md §6): the dimensional table, the published dimensionless inputs and
 the 2-D → 3-D minor-wavelength conversion.
 
 Published K, R and a are measured with the two-dimensional minor wavelength λ_s. A preset
@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .errors import GaitError, SpeciesError
-from .gait import Gait, parse_chirality
+from .chirality import Chirality
+from .errors import SpeciesError
+from .gait import Gait
 from .geometry import alpha
 from .units import MICRO
 
@@ -22,7 +23,7 @@ __all__ = ["Species", "SPECIES", "species_names", "get_species", "preset", "gait
 
 @dataclass(frozen=True)
 class Species:
-    """One row of both tables of model.md §6 (dimensional lengths in µm, rates in Hz, speeds in
+    """One row of both tables of docs/model.md §6 (dimensional lengths in µm, rates in Hz, speeds in
     µm/s; None where the table is blank; ``relative`` when only relative lengths are known).
     ``published`` holds the paper's SBT predictions (Ũ+, Ũ−, η+, η−) where given."""
 
@@ -92,20 +93,21 @@ def get_species(name: str) -> Species:
     return SPECIES[key]
 
 
-def wavelength_factor(species: Species, chirality: int) -> float:
+def wavelength_factor(species: Species, chirality: Chirality | str | int) -> float:
     """``f = 1 - χ α K_s``: 3-D minor wavelength ``λ_m = λ_s / f`` (α from R_s, K_s)."""
-    return 1.0 - chirality * alpha(species.R_s, species.K_s) * species.K_s
+    chi = int(Chirality.parse(chirality))
+    return 1.0 - chi * alpha(species.R_s, species.K_s) * species.K_s
 
 
-def preset(name: str, chirality: int | str, **overrides: float) -> Gait:
-    """Simulation gait of a species with the 2-D → 3-D conversion applied (model.md §6).
+def preset(name: str, chirality: Chirality | str | int, **overrides: float) -> Gait:
+    """Simulation gait of a species with the 2-D → 3-D conversion applied (docs/model.md §6).
 
     ``overrides`` (any of R, K, r, c, N, a, k_m, c_m) are simulation values used as given. The
     physical scales are ``k_m = R/A_M`` (simulated R, A_M in µm → 1/m) and ``c_m`` (µm/s → m/s)
     where the table has them; a user-given R changes k_m only if k_m is not given too.
     """
     sp = get_species(name)
-    chi = parse_chirality(chirality)
+    chi = Chirality.parse(chirality)
     f = wavelength_factor(sp, chi)
     values = {"R": sp.R_s * f, "K": sp.K_s / f, "r": sp.r, "c": sp.c, "N": sp.N,
               "a": sp.a_s * f}
@@ -122,16 +124,10 @@ def preset(name: str, chirality: int | str, **overrides: float) -> Gait:
     return Gait(chirality=chi, k_m=k_m, c_m=c_m, **values)
 
 
-
-def gait_from(species: str | None, chirality: int | str, **fields: float | None) -> Gait:
-    """The species preset with ``fields`` as simulation values (:func:`preset`) or, without a
-    species, the gait of the fields alone: R, K, r, N, a are needed, c defaults to 0."""
-    fields = {k: v for k, v in fields.items() if v is not None}
+def gait_from(species: str | None, chirality: Chirality | str | int,
+              **fields: float | None) -> Gait:
+    """:meth:`Gait.from_preset` with ``fields`` as simulation values when a species is given,
+    else :meth:`Gait.from_fields` (every field but c needed)."""
     if species:
-        return preset(species, chirality, **fields)
-    missing = [k for k in ("R", "K", "r", "N", "a") if k not in fields]
-    if missing:
-        raise GaitError(f"without a species every gait field is needed: missing "
-                        f"{', '.join(missing)}")
-    fields.setdefault("c", 0.0)
-    return Gait(chirality=chirality, **fields)
+        return preset(species, chirality, **{k: v for k, v in fields.items() if v is not None})
+    return Gait.from_fields(chirality, **fields)

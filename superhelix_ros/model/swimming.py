@@ -1,5 +1,5 @@
 """Free swimming: body-frame velocities over a period, the lab frame, the mean velocity and the
-hydrodynamic efficiency (model.md §4), and the fixed-cost stepper used in real time.
+hydrodynamic efficiency (docs/model.md §4), and the fixed-cost stepper used in real time.
 
 For c = 0 the body-frame problem is 2π-periodic: U, Ω and the power are sampled at a few times,
 interpolated by trigonometric polynomials, and the lab motion over one period (a rigid screw
@@ -24,13 +24,10 @@ import numpy as np
 from .filament import FilamentSolver
 from .gait import Gait
 from .kinematics import Pose, magnus_step, rotation_z, screw_mean_velocity
-from .resolution import Resolution, default_resolution
-from .rft import RftSolver
-from .sbt import SbtSolver
+from .resolution import Resolution
+from .solvers import make_solver
 
 __all__ = [
-    "MODELS",
-    "make_solver",
     "TrigInterpolant",
     "BodySignals",
     "SwimResult",
@@ -43,21 +40,8 @@ __all__ = [
 ]
 
 PERIOD = 2.0 * math.pi
-MODELS = {"sbt": SbtSolver, "rft": RftSolver}
 #: Magnus steps per period for the lab-frame integration of the interpolated signals.
 LAB_STEPS = 256
-
-
-def make_solver(gait: Gait, model: str = "sbt", resolution: Resolution | None = None,
-                modes: int | None = None) -> FilamentSolver:
-    """Solver of the given model for the gait's shape with c = 0 (see the module docstring),
-    at the default resolution unless one is given (``modes`` overrides only the modes)."""
-    if model not in MODELS:
-        raise ValueError(f"model = {model!r} is not known: allowed {sorted(MODELS)}")
-    if resolution is None:
-        resolution = default_resolution(gait.minor_waves, gait.epsilon, gait.steepness,
-                                        modes=modes)
-    return MODELS[model](gait.replace(c=0.0).superhelix, resolution)
 
 
 class TrigInterpolant:
@@ -131,7 +115,7 @@ def period_screw(twist: Callable[[float], np.ndarray], steps: int = LAB_STEPS) -
 
 @dataclass(frozen=True)
 class SwimResult:
-    """Averages of one gait (model.md §4): ``U_mean`` long-time mean lab velocity,
+    """Averages of one gait (docs/model.md §4): ``U_mean`` long-time mean lab velocity,
     ``U_tilde = |U_mean|``, ``Uz_mean`` its z component (lab), ``Ub_mean`` body-frame mean of U,
     ``eta`` efficiency ``ξ∥ L Ũ² / ⟨P⟩`` (a fraction), with the run's L, ε, c0, resolution;
     ``solver`` is the c = 0 solver whose nodes the sampled force densities live on."""
@@ -178,11 +162,13 @@ def body_mean_velocity(gait: Gait, signals: BodySignals) -> np.ndarray:
     return mean
 
 
-def swim(gait: Gait, model: str = "sbt", resolution: Resolution | None = None,
+def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None,
          modes: int | None = None, progress: Callable[[], None] | None = None) -> SwimResult:
-    """Mean swimming of a gait: sample the c = 0 period, integrate the lab screw, average."""
+    """Mean swimming of a gait (docs/docs/model.md §4): sample the c = 0 period, integrate the lab
+    screw ``g_T`` with Magnus steps, take its exact long-time mean velocity and
+    ``η = ξ∥ L Ũ² / ⟨P⟩``."""
     start = time.perf_counter()
-    solver = make_solver(gait, model, resolution, modes)
+    solver = make_solver(gait, model=model, resolution=resolution, modes=modes)
     res = solver.resolution
     signals = sample_period(solver, res.time_samples, progress)
     screw = period_screw(signals.twist)
@@ -255,3 +241,13 @@ class Swimmer:
     def step(self, state: SwimmerState, dt: float) -> SwimmerState:
         """Advance by dt (one fourth-order Magnus step)."""
         return SwimmerState(state.t + dt, magnus_step(state.pose, self.twist, state.t, dt))
+
+    def trajectory(self, times: np.ndarray, start: Pose | None = None) -> list[SwimmerState]:
+        """States at increasing ``times`` (one Magnus step between consecutive times), from
+        ``start`` (default the identity) at ``times[0]``."""
+        state = SwimmerState(float(times[0]), Pose.identity() if start is None else start)
+        states = [state]
+        for t in times[1:]:
+            state = self.step(state, float(t) - state.t)
+            states.append(state)
+        return states

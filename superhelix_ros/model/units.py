@@ -1,6 +1,7 @@
 """The one place that converts between the dimensionless core and SI units (REP-103).
 
-Lengths are scaled by ``1/k_m``, velocities by ``c_m`` and time by ``1/(c_m k_m)`` (model.md §1);
+Lengths are scaled by ``1/k_m``, velocities by ``c_m`` and time by ``1/(c_m k_m)``
+(docs/model.md §1);
 force densities (computed with μ = 1) by ``μ c_m``.
 """
 

@@ -1,4 +1,4 @@
-"""The paper's figures (model.md §5–6) from sweeps this module runs or reuses.
+"""The paper's figures (docs/model.md §5–6) from sweeps this module runs or reuses.
 
 Each figure ``NAME.png`` is written with its data beside it, ``NAME.csv`` (for a sweep, the
 resumable results file itself: a rerun reuses every finished point). ``reduced`` uses coarse
@@ -27,8 +27,10 @@ from typing import Any
 import numpy as np
 
 from ..model.asymptotics import small_amplitude_speed
+from ..model.chirality import Chirality
 from ..model.errors import SuperhelixError
-from ..model.kinematics import Pose, magnus_step, quat_to_matrix
+from ..model.kinematics import quat_to_matrix
+from ..model.slenderness import log_parameter
 from ..model.species import SPECIES, preset
 from ..model.swimming import PERIOD, Swimmer, swim
 from ..pyplot import pyplot
@@ -39,7 +41,46 @@ from .store import ResultStore
 __all__ = ["FIGURES", "make_figures"]
 
 FIGURES = ("species", "kinematics", "rr_maps", "sbt_vs_rft", "asymptotics")
-CHIRALITIES = ("same", "opposite")
+CHIRALITIES = tuple(c.label for c in Chirality)
+
+
+#: Title and caption of every figure (what is shown, and how to read it).
+TEXTS = {
+    "species": (
+        "Species presets, SBT (2-D → 3-D minor wavelength applied)",
+        ("Mean swimming speed and hydrodynamic efficiency of each preset for both chiralities; "
+         "stars: measured sperm speed V_sperm/c_m where known.")),
+    "kinematics": (
+        "Culicoides melleus (same chirality): velocities over one period",
+        ("Top: body-frame velocity U(t). Bottom: lab-frame velocity E(t)U(t). The two lab panels "
+         "are identical: the major wave speed c only rotates the shape about z, so it changes "
+         "the body-frame signals but not the lab-frame motion (docs/model.md §2).")),
+    "rr_maps": (
+        "Swimming over the R–r plane: K = 0.16, a = 0.28, N = 3 (simulation inputs)",
+        ("Dashed black: ⟨U_z⟩ = 0, across which the swimming direction reverses. Same "
+         "chirality: ⟨U_z⟩ < 0 everywhere, so no contour. Right column, red: the cell swims with "
+         "the wave (+z); blue: against it.")),
+    "sbt_vs_rft": (
+        "Non-local effects: SBT vs RFT, presets with r varied",
+        ("Blue: slender body theory (non-local); red: resistive force theory (local drag only). "
+         "Solid: same chirality, dashed: opposite. ⟨U_z⟩ > 0: the cell swims with the wave.")),
+    "asymptotics": (
+        "Small amplitude: body-frame mean axial speed / r² at r = 0.01, ε = 1e-3, N = 2",
+        ("Left: the small-amplitude RFT formula (docs/model.md §5); middle: finite-amplitude "
+         "RFT; right: SBT. All three panels of a row share one colour scale; thin white lines: "
+         "every other level.")),
+}
+
+
+def _caption(fig, text: str) -> None:
+    """A caption under the panels (what is shown, and how to read it)."""
+    fig.text(0.5, 0.005, text, ha="center", va="bottom", fontsize=8.5, wrap=True)
+
+
+def _signed_levels(Z: np.ndarray, count: int = 21) -> np.ndarray:
+    """Contour levels symmetric about 0 (for a diverging colour map of a signed field)."""
+    m = float(np.nanmax(np.abs(Z))) or 1.0
+    return np.linspace(-m, m, count)
 
 
 class _Context:
@@ -59,6 +100,14 @@ class _Context:
             raise SuperhelixError(f"figure {name}: {len(failed)} points failed, e.g. "
                                   f"{failed[0]['error']} (see {store.path})")
         return rows
+
+    def finish(self, fig, name: str) -> Path:
+        """Title and caption of :data:`TEXTS` (the caption under the panels), layout, save."""
+        title, caption = TEXTS[name]
+        fig.suptitle(title)
+        _caption(fig, caption)
+        fig.tight_layout(rect=(0, 0.04, 1, 1))
+        return self.save(fig, name)
 
     def save(self, fig, name: str) -> Path:
         path = self.out / f"{name}.png"
@@ -85,13 +134,12 @@ def _species(ctx: _Context) -> Path:
     measured = [(i, SPECIES[n].V) for i, n in enumerate(names) if SPECIES[n].V is not None]
     ax_u.plot([m[0] for m in measured], [m[1] for m in measured], "k*", ms=11,
               label="measured V")
-    for ax, label in ((ax_u, "Ũ (units of c_m)"), (ax_e, "η (%)")):
+    for ax, label in ((ax_u, "Ũ = |⟨U⟩| (units of the minor wave speed c_m)"),
+                      (ax_e, "efficiency η (%)")):
         ax.set_xticks(x, [SPECIES[n].latin.replace(" ", "\n", 1) for n in names], fontsize=8)
         ax.set_ylabel(label)
-        ax.legend()
-    fig.suptitle("Species presets, SBT (2-D → 3-D minor wavelength applied)")
-    fig.tight_layout()
-    return ctx.save(fig, "species")
+        ax.legend(frameon=False)
+    return ctx.finish(fig, "species")
 
 
 def _kinematics(ctx: _Context) -> Path:
@@ -102,13 +150,9 @@ def _kinematics(ctx: _Context) -> Path:
     series: dict[str, np.ndarray] = {"t": t}
     for c in (0.0, 0.4):
         swimmer = Swimmer(base.replace(c=c), result.signals)
-        pose, lab, body = Pose.identity(), [], []
-        for i, ti in enumerate(t):
-            u = swimmer.twist(float(ti))[:3]
-            body.append(u)
-            lab.append(quat_to_matrix(pose.q) @ u)
-            if i < samples:
-                pose = magnus_step(pose, swimmer.twist, float(ti), float(t[i + 1] - ti))
+        states = swimmer.trajectory(t)
+        body = [swimmer.twist(st.t)[:3] for st in states]
+        lab = [quat_to_matrix(st.pose.q) @ u for st, u in zip(states, body, strict=True)]
         for frame, values in (("body", body), ("lab", lab)):
             for k, axis in enumerate("xyz"):
                 series[f"{frame}_U{axis}_c{c:g}"] = np.array(values)[:, k]
@@ -117,20 +161,19 @@ def _kinematics(ctx: _Context) -> Path:
         writer.writerow(series)
         writer.writerows(zip(*(v.tolist() for v in series.values()), strict=True))
     plt = pyplot("figures")
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, sharey="row")
     for col, c in enumerate((0.0, 0.4)):
         for row, frame in enumerate(("body", "lab")):
             ax = axes[row, col]
             for axis in "xyz":
-                ax.plot(t / PERIOD, series[f"{frame}_U{axis}_c{c:g}"], label=f"U_{axis}")
+                ax.plot(t / PERIOD, series[f"{frame}_U{axis}_c{c:g}"], label=f"$U_{axis}$")
+            ax.axhline(0, color="0.7", lw=0.6)
             ax.set_title(f"{frame} frame, c = {c:g}")
-            ax.set_ylabel("U / c_m")
-            ax.legend(loc="upper right", fontsize=8)
+            ax.set_ylabel("velocity / c_m")
+    axes[0, 1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     for ax in axes[1]:
-        ax.set_xlabel("t / period")
-    fig.suptitle("Culicoides melleus (same chirality): velocities over one period")
-    fig.tight_layout()
-    return ctx.save(fig, "kinematics")
+        ax.set_xlabel("t / beat period")
+    return ctx.finish(fig, "kinematics")
 
 
 def _grid_arrays(rows: list[dict], xs: list[float], ys: list[float], xname: str, yname: str,
@@ -145,22 +188,29 @@ def _rr_maps(ctx: _Context) -> Path:
     fixed = {"K": 0.16, "a": 0.28, "N": 3.0, "c": 0.0}
     rows = ctx.sweep("rr_maps", expand([R, r], fixed, chiralities=CHIRALITIES))
     plt = pyplot("figures")
-    quantities = {"|⟨U_b⟩| (body frame)": lambda q: math.hypot(q["Ub_x"], q["Ub_y"], q["Ub_z"]),
-                  "Ũ": lambda q: q["U_tilde"], "⟨U_z⟩": lambda q: q["Uz_mean"]}
-    fig, axes = plt.subplots(2, 3, figsize=(14, 8))
+    quantities = {
+        "|⟨U_b⟩| (body frame)": (lambda q: math.hypot(q["Ub_x"], q["Ub_y"], q["Ub_z"]), False),
+        "Ũ = |⟨U⟩| (lab)": (lambda q: q["U_tilde"], False),
+        "⟨U_z⟩ (lab, signed)": (lambda q: q["Uz_mean"], True),
+    }
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8.5))
     for i, chi in enumerate(CHIRALITIES):
         sub = [q for q in rows if q["chirality"] == chi]
-        for j, (title, fn) in enumerate(quantities.items()):
+        uz = _grid_arrays(sub, R[1], r[1], "R", "r", lambda q: q["Uz_mean"])
+        for j, (title, (fn, signed)) in enumerate(quantities.items()):
             ax = axes[i, j]
             Z = _grid_arrays(sub, R[1], r[1], "R", "r", fn)
-            mesh = ax.contourf(R[1], r[1], Z, levels=20, cmap="viridis")
-            fig.colorbar(mesh, ax=ax)
-            if title == "⟨U_z⟩" and Z.min() < 0 < Z.max():
-                ax.contour(R[1], r[1], Z, levels=[0.0], colors="w", linewidths=2)
-            ax.set(title=f"{title}, {chi} chirality", xlabel="R", ylabel="r")
-    fig.suptitle("K = 0.16, a = 0.28, N = 3 (simulation inputs); white: ⟨U_z⟩ = 0")
-    fig.tight_layout()
-    return ctx.save(fig, "rr_maps")
+            if signed:
+                mesh = ax.contourf(R[1], r[1], Z, levels=_signed_levels(Z), cmap="RdBu_r")
+            else:
+                mesh = ax.contourf(R[1], r[1], Z, levels=20, cmap="viridis")
+            fig.colorbar(mesh, ax=ax, label=f"{title.split(' (')[0]} (units of c_m)")
+            if uz.min() < 0 < uz.max():
+                ax.contour(R[1], r[1], uz, levels=[0.0], colors="k", linewidths=1.8,
+                           linestyles="--")
+            ax.set(title=f"{title}, {chi} chirality", xlabel="R (major amplitude A_M k_m)",
+                   ylabel="r (amplitude ratio A_m/A_M)")
+    return ctx.finish(fig, "rr_maps")
 
 
 def _sbt_vs_rft(ctx: _Context) -> Path:
@@ -182,13 +232,11 @@ def _sbt_vs_rft(ctx: _Context) -> Path:
                                 ms=3, label=label)
                 axes[1, i].plot(rs, [q["Uz_mean"] for q in sub], style, color=color,
                                 marker="o", ms=3, label=label)
-        axes[0, i].set(title=SPECIES[s].latin, ylabel="Ũ")
-        axes[1, i].set(xlabel="r", ylabel="⟨U_z⟩")
+        axes[0, i].set(title=SPECIES[s].latin, ylabel="Ũ = |⟨U⟩| / c_m")
+        axes[1, i].set(xlabel="r (amplitude ratio)", ylabel="⟨U_z⟩ / c_m (signed)")
         axes[1, i].axhline(0, color="k", lw=0.6)
-        axes[0, i].legend(fontsize=8)
-    fig.suptitle("Non-local effects: SBT vs RFT, presets with r varied")
-    fig.tight_layout()
-    return ctx.save(fig, "sbt_vs_rft")
+    axes[0, 1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    return ctx.finish(fig, "sbt_vs_rft")
 
 
 def _asymptotics(ctx: _Context) -> Path:
@@ -205,7 +253,7 @@ def _asymptotics(ctx: _Context) -> Path:
         rft = [q for q in rows if q["chirality"] == chi and q["model"] == "rft"]
 
         def formula(q, sign=sign):
-            c0 = -math.log(q["eps"] ** 2 * math.e)
+            c0 = log_parameter(q["eps"])
             return abs(small_amplitude_speed(q["R"], q["K"], q["r"], q["N"], sign, c0))
 
         # the formula is the body-frame mean of U_z; Ũ (lab) can dip far below it where the
@@ -220,11 +268,10 @@ def _asymptotics(ctx: _Context) -> Path:
             levels = levels if levels is not None else np.linspace(0, Z.max() * 1.05, 15)
             mesh = ax.contourf(R[1], K[1], Z, levels=levels, cmap="magma", extend="max")
             ax.contour(R[1], K[1], Z, levels=levels[::2], colors="w", linewidths=0.5)
-            fig.colorbar(mesh, ax=ax)
-            ax.set(title=f"{title}, {chi} chirality", xlabel="R", ylabel="K")
-    fig.suptitle("body-frame mean axial speed / r² at r = 0.01, ε = 1e-3, N = 2")
-    fig.tight_layout()
-    return ctx.save(fig, "asymptotics")
+            fig.colorbar(mesh, ax=ax, label="|⟨U_b,z⟩| / (r² c_m)")
+            ax.set(title=f"{title}, {chi} chirality", xlabel="R (major amplitude)",
+                   ylabel="K (wavenumber ratio)")
+    return ctx.finish(fig, "asymptotics")
 
 
 _MAKERS = {"species": _species, "kinematics": _kinematics, "rr_maps": _rr_maps,

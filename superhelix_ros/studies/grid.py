@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..model.errors import SuperhelixError
-from ..simulation.config import GAIT_FIELDS
+from ..model.gait import GAIT_FIELDS
 
 __all__ = ["AXES", "parse_axis", "expand", "point_key"]
 

@@ -28,9 +28,30 @@ def _serial(points: Sequence[dict], convergence: bool) -> Iterator[dict[str, Any
         yield evaluate(point, convergence)
 
 
-def _ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the parent, which keeps the finished rows and stops them."""
+def _worker_start(pids) -> None:
+    """Worker initialiser: one BLAS thread; Ctrl-C is left to the parent (which keeps the
+    finished rows and stops the workers); the worker's pid is reported to the parent; and on
+    Linux the worker gets SIGTERM when the parent dies (no orphans after a kill -9)."""
+    from ..blas import use_one_blas_thread
+
+    use_one_blas_thread()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    pids.put(os.getpid())
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
+
+def _stop_workers(pids) -> None:
+    """Terminate every worker that reported its pid."""
+    while not pids.empty():
+        try:
+            os.kill(pids.get(), signal.SIGTERM)
+        except ProcessLookupError:
+            pass
 
 
 def _local(points: Sequence[dict], convergence: bool, workers: int | None
@@ -39,8 +60,9 @@ def _local(points: Sequence[dict], convergence: bool, workers: int | None
     # no __main__ guard); else a fork server, so workers inherit no threads (e.g. DDS's)
     method = "fork" if threading.active_count() == 1 else "forkserver"
     ctx = multiprocessing.get_context(method)
+    pids = ctx.SimpleQueue()
     pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=ctx,
-                               initializer=_ignore_sigint)
+                               initializer=_worker_start, initargs=(pids,))
     try:
         futures = {pool.submit(evaluate, p, convergence): p for p in points}
         for future in as_completed(futures):
@@ -53,8 +75,7 @@ def _local(points: Sequence[dict], convergence: bool, workers: int | None
             yield row
     except BaseException:
         # interrupted: stop the workers now; unfinished points stay missing for the next run
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
+        _stop_workers(pids)
         raise
     finally:
         pool.shutdown(wait=False, cancel_futures=True)

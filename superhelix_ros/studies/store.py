@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..model.errors import SuperhelixError
-from .evaluate import COLUMNS
+from .evaluate import COLUMNS, STATUSES
 
 __all__ = ["ResultStore", "read_rows"]
 
@@ -69,9 +69,14 @@ def read_rows(path: str | os.PathLike) -> tuple[list[dict[str, Any]], int]:
             skipped += 1
             continue
         try:
-            rows.append({c: _parse(c, v) for c, v in zip(COLUMNS, fields, strict=True)})
+            row = {c: _parse(c, v) for c, v in zip(COLUMNS, fields, strict=True)}
         except ValueError:
             skipped += 1
+            continue
+        if not row["key"] or row["status"] not in STATUSES:
+            skipped += 1  # a blank key or an unknown status is not trusted
+            continue
+        rows.append(row)
     return rows, skipped
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.kinematics import Pose, quat_to_matrix
+from ..model.record import RunRecord
 from ..model.swimming import PERIOD, Swimmer, SwimmerState, SwimResult, TrigInterpolant, swim
 from ..model.units import Scales
 from .config import SwimmerConfig
@@ -54,6 +55,22 @@ class PreparedGait:
         return self.config.gait
 
     @property
+    def record(self) -> RunRecord:
+        """The :class:`RunRecord` of this gait (with its SI scales unless dimensionless)."""
+        cfg = self.config
+        return RunRecord.from_result(self.result, species=cfg.species,
+                                     scales=None if cfg.dimensionless else cfg.scales)
+
+    def describe(self) -> str:
+        """One line for logs: species, chirality, model, modes, Ũ, speed, η."""
+        cfg, res = self.config, self.result
+        speed = float(np.linalg.norm(self.mean_velocity_si))
+        unit = "(dimensionless)" if cfg.dimensionless else "m/s"
+        return (f"{cfg.values['species']} {cfg.values['chirality']} {cfg.model}, "
+                f"M = {cfg.resolution.modes}, U~ = {res.U_tilde:.4g} ({speed:.4g} {unit}), "
+                f"eta = {100 * res.eta:.3g} %")
+
+    @property
     def period_si(self) -> float:
         """Beat period ``2π`` time units, in s."""
         return float(self.scales.to_si_time(PERIOD))
@@ -71,7 +88,7 @@ class PreparedGait:
     def body_flagellum(self, t_si: float, stride: int = 1,
                        viscosity: float = 1e-3) -> tuple[np.ndarray, ...]:
         """Body-frame nodes X (m), arc length s (m) and force density f (N/m) at time t (s):
-        the c = 0 shape and force at t rotated by ``R_z(-Kct)`` (model.md §2)."""
+        the c = 0 shape and force at t rotated by ``R_z(-Kct)`` (docs/model.md §2)."""
         t = float(self.scales.to_model_time(t_si))
         snap = self.solver.snapshot(t)
         rot = self.swimmer.shape_rotation(t)
@@ -85,7 +102,7 @@ class PreparedGait:
 def prepare(config: SwimmerConfig) -> PreparedGait:
     """Solve the gait's period (the expensive part: ``time_samples`` solves) and wrap it."""
     start = time.perf_counter()
-    result = swim(config.gait, config.model, config.resolution)
+    result = swim(config.gait, model=config.model, resolution=config.resolution)
     prepared = PreparedGait(config, result)
     prepared.prepare_time = time.perf_counter() - start
     return prepared

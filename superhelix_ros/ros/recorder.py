@@ -20,9 +20,9 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .bag.errors import BagError
-from .bag.reader import message_class
-from .bag.writer import METADATA_NAME, BagWriter
+from ..bag.errors import BagError
+from ..bag.reader import message_class
+from ..bag.writer import METADATA_NAME, BagWriter
 from .process import parse_args, run
 from .qos import profile_dict
 
@@ -55,6 +55,11 @@ class BagRecorder(Node):
         self._discover()
         self._timer = self.create_timer(0.1, self._discover)
         self.get_logger().info(f"recording to {self.bag.file_path}")
+
+    @property
+    def subscribed(self) -> list[str]:
+        """The topics being recorded so far."""
+        return sorted(self._subs)
 
     def _on_error(self, message: str) -> None:
         self.get_logger().error(message)
@@ -96,8 +101,11 @@ class BagRecorder(Node):
         self.get_logger().info(f"bag closed: {self.bag.file_path} ({counts or 'no messages'})")
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="bag_recorder", description=__doc__.splitlines()[0])
+def _parser(prog: str = "bag_recorder") -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=prog, description="Record topics of the ROS 2 graph into an MCAP bag (like ros2 "
+                               "bag record): each topic with its publishers' QoS, until Ctrl-C "
+                               "or --duration.")
     parser.add_argument("output", help="MCAP file (.mcap) or a new rosbag2 bag directory")
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to record")
@@ -106,11 +114,10 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, prog: str = "bag_recorder") -> int:
     """Entry point of ``bag_recorder`` (and ``superhelix record``)."""
-    opts, argv = parse_args(_parser(), argv)
-    return run("bag_recorder", argv, lambda: BagRecorder(opts.output, opts.topics),
-               opts.duration)
+    opts, argv = parse_args(_parser(prog), argv)
+    return run(prog, argv, lambda: BagRecorder(opts.output, opts.topics), opts.duration)
 
 
 if __name__ == "__main__":

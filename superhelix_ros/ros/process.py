@@ -19,7 +19,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from .model.errors import SuperhelixError
+from ..model.errors import SuperhelixError
 
 __all__ = ["StartupError", "parse_args", "stop_event", "run", "fail"]
 

@@ -23,8 +23,8 @@ from rosgraph_msgs.msg import Clock
 
 from msg_adapters.stamps import clock as clock_msg
 
-from .bag.errors import BagError
-from .bag.reader import Bag, message_class, open_bag
+from ..bag.errors import BagError
+from ..bag.reader import Bag, message_class, open_bag
 from .process import fail, parse_args, run
 from .qos import CLOCK_QOS, profile_from_dict
 
@@ -107,8 +107,10 @@ def _recorded_qos(metadata: dict[str, str]):
         return profile_from_dict({})
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="bag_player", description=__doc__.splitlines()[0])
+def _parser(prog: str = "bag_player") -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=prog, description="Republish a bag's messages on their topics with their recorded "
+                               "QoS and timing (like ros2 bag play).")
     parser.add_argument("bag", help="MCAP file or rosbag2 bag directory")
     parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
     parser.add_argument("--loop", action="store_true", help="replay until interrupted")
@@ -121,7 +123,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None, prog: str = "bag_player") -> int:
     """Entry point of ``bag_player`` and ``superhelix replay``."""
-    opts, argv = parse_args(_parser(), argv)
+    opts, argv = parse_args(_parser(prog), argv)
     if not opts.rate > 0:
         return fail(prog, f"--rate = {opts.rate} is out of range: allowed > 0")
     if opts.delay < 0:

@@ -1,5 +1,5 @@
 """A private ROS graph for one test: its own rclpy Context, an executor per node spinning in a
-daemon thread, and an orderly teardown (executors, nodes, context) — ros2.md §2."""
+daemon thread, and an orderly teardown (executors, nodes, context)."""
 
 from __future__ import annotations
 

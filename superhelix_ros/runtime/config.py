@@ -1,0 +1,134 @@
+"""Whole-set validation: a parameter set (:data:`~.parameters.PARAMETERS`) becomes a gait, a
+resolution, physical scales and run settings, or one :class:`ConfigError` naming the value and
+the allowed range. No ROS here.
+
+Species semantics: the gait fields R, K, r, c, N, a are the *simulated* values (after the
+2-D → 3-D conversion of the preset, docs/model.md §6). When ``species`` or ``chirality``
+changes, every gait field not changed in the same request is taken from the new preset
+(:func:`preset_fields`); ``species = "custom"`` uses the fields as given.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from ..model.errors import SuperhelixError
+from ..model.gait import GAIT_FIELDS, Gait
+from ..model.resolution import Resolution, check_modes, default_resolution
+from ..model.species import gait_from, preset
+from ..model.units import Scales
+from .parameters import CUSTOM, PARAMETERS, ConfigError
+
+__all__ = ["RunSettings", "SwimmerConfig", "preset_fields", "validate"]
+
+
+def preset_fields(species: Any, chirality: Any) -> dict[str, float]:
+    """The simulated gait fields of a species preset; empty for 'custom' or for a species or
+    chirality that is not valid (the validation then reports it)."""
+    if not isinstance(species, str) or not isinstance(chirality, str) or species == CUSTOM:
+        return {}
+    try:
+        gait = preset(species, chirality)
+    except SuperhelixError:
+        return {}
+    return {name: getattr(gait, name) for name in GAIT_FIELDS}
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """Everything of a parameter set that needs no new solve (see :data:`PARAMETERS`)."""
+
+    publish_rate: float
+    cloud_rate: float
+    path_rate: float
+    path_length: int
+    real_time_factor: float
+    steps_per_period: int
+    publish_clock: bool
+    world_frame: str
+    body_frame: str
+    cloud_stride: int
+    marker_points: int
+    diagnostics_rate: float
+    viscosity: float
+    bag_path: str
+
+    @property
+    def tick_dt(self) -> float:
+        """Simulation seconds per tick: ``real_time_factor / publish_rate``."""
+        return self.real_time_factor / self.publish_rate
+
+
+@dataclass(frozen=True)
+class SwimmerConfig:
+    """A validated parameter set: gait, model, resolution, physical scales and run settings.
+    ``dimensionless`` is True when no physical scales are known (then ``scales`` is 1, 1)."""
+
+    gait: Gait
+    model: str
+    resolution: Resolution
+    scales: Scales
+    dimensionless: bool
+    run: RunSettings
+    values: Mapping[str, Any]
+
+    @property
+    def solve_key(self) -> tuple:
+        """What the period solve depends on: equal keys share one preparation."""
+        return (self.gait, self.model, self.resolution)
+
+    @property
+    def species(self) -> str | None:
+        """The preset's name, or None for a custom gait."""
+        name = self.values["species"]
+        return None if name == CUSTOM else name
+
+
+def _scales(values: Mapping[str, Any], gait: Gait) -> tuple[Gait, Scales, bool]:
+    k_m, c_m = gait.k_m, gait.c_m
+    if values["length_scale"] > 0:
+        k_m = 1.0 / values["length_scale"]
+    if values["time_scale"] > 0:
+        if k_m is None:
+            raise ConfigError(f"time_scale = {values['time_scale']!r} s needs a length scale: "
+                              "allowed length_scale > 0 (m) with it")
+        c_m = 1.0 / (k_m * values["time_scale"])
+    gait = gait.replace(k_m=k_m, c_m=c_m)
+    if gait.has_scales:
+        return gait, Scales.from_wave(gait.k_m, gait.c_m), False
+    return gait, Scales(1.0, 1.0), True
+
+
+def validate(values: Mapping[str, Any]) -> SwimmerConfig:
+    """Check a whole parameter set (types, ranges, then cross-field: the gait, ε, the
+    resolution) and build the configuration; raises ConfigError naming the value and limit."""
+    missing = set(PARAMETERS) - set(values)
+    if missing:
+        raise ConfigError(f"parameters missing: {', '.join(sorted(missing))}")
+    unknown = set(values) - set(PARAMETERS)
+    if unknown:
+        raise ConfigError(f"unknown parameters: {', '.join(sorted(unknown))}: allowed "
+                          f"{', '.join(PARAMETERS)}")
+    vals = {name: PARAMETERS[name].check(value) for name, value in values.items()}
+    try:
+        species = None if vals["species"] == CUSTOM else vals["species"]
+        gait = gait_from(species, vals["chirality"], **{k: vals[k] for k in GAIT_FIELDS})
+        gait, scales, dimensionless = _scales(vals, gait)
+        resolution = _resolution(vals, gait)
+    except ConfigError:
+        raise
+    except SuperhelixError as err:
+        raise ConfigError(str(err)) from None
+    run = RunSettings(**{name: vals[name] for name in RunSettings.__dataclass_fields__})
+    return SwimmerConfig(gait, vals["model"], resolution, scales, dimensionless, run, vals)
+
+
+def _resolution(vals: Mapping[str, Any], gait: Gait) -> Resolution:
+    modes = vals["modes"] or None
+    if modes is not None and vals["model"] == "sbt":
+        check_modes(modes, gait.epsilon)
+    res = default_resolution(gait.minor_waves, gait.epsilon, gait.steepness, modes=modes,
+                             panels=vals["panels"] or None, time_samples=vals["time_samples"])
+    return res

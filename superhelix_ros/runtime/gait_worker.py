@@ -1,0 +1,83 @@
+"""Gait changes off the publishing path: a period solve on a worker thread, the newest
+request wins (an older result is dropped; a request not yet started is never solved)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.errors import SuperhelixError
+from .config import SwimmerConfig
+from .engine import PreparedGait, prepare
+
+__all__ = ["GaitChange", "GaitWorker"]
+
+
+@dataclass(frozen=True)
+class GaitChange:
+    """The outcome of one request: the prepared gait (None on failure), the error text, and
+    the latency from request to result (s)."""
+
+    config: SwimmerConfig
+    prepared: PreparedGait | None
+    error: str
+    latency: float
+
+
+class GaitWorker:
+    """``request(config)`` starts (or queues behind the running solve) a preparation;
+    ``take()`` returns the newest finished change once; ``cancel()`` drops what is pending."""
+
+    def __init__(self, prepare_gait: Callable[[SwimmerConfig], PreparedGait] = prepare,
+                 now: Callable[[], float] = time.monotonic) -> None:
+        self._prepare = prepare_gait
+        self._now = now
+        self._lock = threading.Lock()
+        self._solving = threading.Lock()
+        self._generation = 0
+        self._done: GaitChange | None = None
+        self.pending: SwimmerConfig | None = None
+
+    def request(self, config: SwimmerConfig) -> None:
+        """Prepare ``config`` on a worker thread; any older request is superseded."""
+        with self._lock:
+            self._generation += 1
+            generation, self._done, self.pending = self._generation, None, config
+        requested = self._now()
+        threading.Thread(target=self._work, args=(config, generation, requested),
+                         name="gait-solver", daemon=True).start()
+
+    def cancel(self) -> None:
+        """Forget every request (a result still being computed is dropped when it ends)."""
+        with self._lock:
+            self._generation += 1
+            self._done, self.pending = None, None
+
+    def take(self) -> GaitChange | None:
+        """The newest finished change, once (None if there is none)."""
+        with self._lock:
+            done, self._done = self._done, None
+            if done is not None:
+                self.pending = None
+            return done
+
+    def _current(self, generation: int) -> bool:
+        with self._lock:
+            return generation == self._generation
+
+    def _work(self, config: SwimmerConfig, generation: int, requested: float) -> None:
+        with self._solving:  # one solve at a time: both cores stay with the real-time loop
+            if not self._current(generation):
+                return  # superseded before it started
+            try:
+                prepared, error = self._prepare(config), ""
+            except (SuperhelixError, ArithmeticError, MemoryError, np.linalg.LinAlgError) as err:
+                prepared, error = None, f"{type(err).__name__}: {err}"
+            change = GaitChange(config, prepared, error, self._now() - requested)
+            with self._lock:
+                if generation == self._generation:
+                    self._done = change

@@ -1,0 +1,162 @@
+"""The swimmer's parameters: one table (name, type, default, range, unit, meaning) that the
+node declares, the documentation lists (docs/ros.md is generated from it) and the validation
+checks, with every rejection in one line naming the value, its type and the allowed range.
+
+No ROS here: the node turns each :class:`ParamSpec` into a ROS parameter descriptor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from ..model.errors import SuperhelixError
+from ..model.solvers import MODELS
+from ..model.species import preset, species_names
+
+__all__ = ["CUSTOM", "PRESET_KEYS", "ParamSpec", "PARAMETERS", "ConfigError", "defaults",
+           "TYPE_NAMES"]
+
+#: ``species`` value for a gait given field by field (no preset, no physical scales).
+CUSTOM = "custom"
+#: Changing one of these re-derives the gait fields from the preset.
+PRESET_KEYS = ("species", "chirality")
+#: How each parameter type is called in messages and docs (the ROS names in brackets).
+TYPE_NAMES = {bool: "bool", int: "integer", float: "float", str: "string"}
+
+
+class ConfigError(SuperhelixError):
+    """A parameter set that cannot run (the message names the value and the allowed range)."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: its default (whose Python type is the parameter type), inclusive range
+    ``[low, high]`` for numbers, allowed ``choices`` for strings, the unit and what it does.
+    ``solve`` is True when a change needs a new period solve (gait, model, resolution)."""
+
+    name: str
+    default: bool | int | float | str
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] | None = None
+    unit: str = ""
+    solve: bool = False
+
+    @property
+    def kind(self) -> type:
+        """bool, int, float or str."""
+        return type(self.default)
+
+    @property
+    def allowed(self) -> str:
+        """The allowed values in words: ``1.0 <= publish_rate <= 1000.0``, ``one of …``."""
+        if self.kind in (int, float):
+            fmt = repr if self.kind is float else str
+            return f"{fmt(self.kind(self.low))} <= {self.name} <= {fmt(self.kind(self.high))}"
+        if self.choices is not None:
+            return "one of " + ", ".join(self.choices)
+        if self.kind is bool:
+            return "true or false"
+        return "any string"
+
+    def check(self, value: Any) -> Any:
+        """The value if it has this parameter's type and range, else ConfigError in one line,
+        e.g. ``publish_rate = 500 must be a float (write 500.0): allowed 1.0 <= publish_rate
+        <= 1000.0``."""
+        kind = self.kind
+        ok_type = isinstance(value, kind) and not (kind is not bool and isinstance(value, bool))
+        if not ok_type:
+            hint = ""
+            if kind is float and isinstance(value, int) and not isinstance(value, bool):
+                hint = f" (write {float(value)!r})"
+            raise ConfigError(f"{self.name} = {value!r} must be a{'n' if kind is int else ''} "
+                              f"{TYPE_NAMES[kind]}{hint}: allowed {self.allowed}")
+        if kind in (int, float) and (not math.isfinite(value)
+                                     or not self.low <= value <= self.high):
+            raise ConfigError(f"{self.name} = {value!r} is out of range: allowed {self.allowed}")
+        if self.choices is not None and value not in self.choices:
+            raise ConfigError(f"{self.name} = {value!r} is not allowed: allowed {self.allowed}")
+        return value
+
+
+_CULICOIDES = preset("culicoides_melleus", "opposite")
+_SPECIES_CHOICES = (*species_names(), CUSTOM)
+
+PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
+    # the gait (docs/model.md §1, dimensionless); defaults are replaced by the species preset
+    ParamSpec("species", "culicoides_melleus", "species preset (docs/model.md §6) or 'custom'",
+              choices=_SPECIES_CHOICES, solve=True),
+    ParamSpec("chirality", "opposite", "minor vs major helix handedness",
+              choices=("same", "opposite"), solve=True),
+    ParamSpec("R", _CULICOIDES.R, "major amplitude A_M k_m (> 0)", 0.0, 100.0, solve=True),
+    ParamSpec("K", _CULICOIDES.K, "wavenumber ratio k_M/k_m (> 0)", 0.0, 10.0, solve=True),
+    ParamSpec("r", _CULICOIDES.r, "amplitude ratio A_m/A_M", 0.0, 1.0, solve=True),
+    ParamSpec("c", _CULICOIDES.c, "wave-speed ratio c_M/c_m", -10.0, 10.0, solve=True),
+    ParamSpec("N", _CULICOIDES.N, "major wavelengths on the body (> 0)", 0.0, 20.0, solve=True),
+    ParamSpec("a", _CULICOIDES.a, "filament radius a_r k_m (> 0, eps = a/L <= 0.05)", 0.0,
+              10.0, solve=True),
+    ParamSpec("model", "sbt", "hydrodynamic model", choices=tuple(MODELS), solve=True),
+    ParamSpec("modes", 0, "Legendre modes M (0: default resolution)", 0, 1000, solve=True),
+    ParamSpec("panels", 0, "quadrature panels (0: default resolution)", 0, 1000, solve=True),
+    ParamSpec("time_samples", 4, "solves per period (body twist and force density)", 3, 64,
+              solve=True),
+    # physical scales (REP-103 SI output)
+    ParamSpec("length_scale", 0.0, "1/k_m (0: from the species)", 0.0, 1.0, unit="m",
+              solve=True),
+    ParamSpec("time_scale", 0.0, "1/(c_m k_m) (0: from the species)", 0.0, 1000.0, unit="s",
+              solve=True),
+    ParamSpec("viscosity", 1e-3, "fluid viscosity for the force density", 1e-6, 100.0,
+              unit="Pa s"),
+    # the run
+    ParamSpec("publish_rate", 200.0, "pose, twist, odometry (and /clock, /tf) rate", 1.0,
+              1000.0, unit="Hz"),
+    ParamSpec("cloud_rate", 30.0, "flagellum point cloud and marker rate (0: off)", 0.0, 200.0,
+              unit="Hz"),
+    ParamSpec("path_rate", 10.0, "trail (nav_msgs/Path) rate (0: off)", 0.0, 200.0, unit="Hz"),
+    ParamSpec("path_length", 500, "poses kept in the trail (one per path message)", 0, 100000),
+    ParamSpec("real_time_factor", 1.0, "simulated seconds per wall-clock second", 1e-3, 1e3),
+    ParamSpec("steps_per_period", 8, "smallest number of integration steps per beat period "
+              "(sub-steps per tick as needed)", 4, 4096),
+    ParamSpec("publish_clock", False, "publish simulation time on /clock"),
+    ParamSpec("world_frame", "odom", "world-fixed frame (REP-105)"),
+    ParamSpec("body_frame", "base_link", "body frame (REP-105)"),
+    ParamSpec("cloud_stride", 1, "publish every n-th quadrature node in the cloud", 1, 100),
+    ParamSpec("marker_points", 100, "points of the LINE_STRIP marker", 2, 5000),
+    ParamSpec("diagnostics_rate", 1.0, "/diagnostics rate", 0.1, 10.0, unit="Hz"),
+    ParamSpec("bag_path", "", "record every published message to this MCAP file (.mcap) or "
+              "rosbag2 directory ('' = off)"),
+]}
+
+
+def defaults() -> dict[str, Any]:
+    """Parameter name → default value."""
+    return {name: spec.default for name, spec in PARAMETERS.items()}
+
+
+#: Markers around the generated parameter table in README.md and docs/ros.md.
+TABLE_BEGIN = "<!-- parameters: generated from superhelix_ros.runtime.parameters -->"
+TABLE_END = "<!-- end of parameters -->"
+
+
+def parameter_table() -> str:
+    """The Markdown table of :data:`PARAMETERS` (name, type, default, allowed, unit, meaning),
+    between :data:`TABLE_BEGIN` and :data:`TABLE_END`: README.md and docs/ros.md carry it
+    verbatim (a test checks); ``superhelix parameters`` prints it."""
+    rows = [TABLE_BEGIN, "| parameter | type | default | allowed | unit | meaning |",
+            "|---|---|---|---|---|---|"]
+    for spec in PARAMETERS.values():
+        default = spec.default
+        if isinstance(default, float):
+            default = f"{default:.6g}"
+        elif isinstance(default, bool):
+            default = str(default).lower()
+        elif default == "":
+            default = "''"
+        rows.append(f"| `{spec.name}` | {TYPE_NAMES[spec.kind]} | {default} | {spec.allowed} | "
+                    f"{spec.unit} | {spec.description}{' (new solve)' if spec.solve else ''} |")
+    rows.append(TABLE_END)
+    return "\n".join(rows)
+

@@ -1,0 +1,220 @@
+"""One swimmer running in real time, without ROS: the configuration in force, the prepared
+gait, the simulation state, the tick schedule, gait changes, pause/step/reset and diagnostics.
+
+The node (or any other front end) drives it: :meth:`SwimmerRuntime.apply` a validated
+configuration, call :meth:`tick` when :meth:`wait` says a tick is due, and publish the
+:class:`Frame` it returns. Every public method takes :attr:`lock`; a front end that publishes a
+frame holds the lock while it does, so a frame is never interleaved with a reset or a swap.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import SwimmerConfig
+from .diagnostics import DiagnosticsWindow, status
+from .engine import Flagellum, PreparedGait, Simulation, prepare
+from .gait_worker import GaitChange, GaitWorker
+from .ticks import TickClock
+
+__all__ = ["Frame", "SwimmerRuntime"]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """What to publish for one instant (SI, world frame for positions, body frame for the
+    twist): time ``t`` (s), position ``x`` (m), quaternion ``q`` (w, x, y, z), body ``u`` (m/s)
+    and ``w`` (rad/s); the flagellum when a cloud is due; ``trail`` when a path is due;
+    ``reset`` when the trail must be cleared first."""
+
+    t: float
+    x: np.ndarray
+    q: np.ndarray
+    u: np.ndarray
+    w: np.ndarray
+    flagellum: Flagellum | None = None
+    marker_width: float = 0.0
+    trail: bool = False
+    reset: bool = False
+
+
+class SwimmerRuntime:
+    """See the module docstring. ``log(level, text)`` receives what a user should read."""
+
+    def __init__(self, config: SwimmerConfig, *, now: Callable[[], float] = time.monotonic,
+                 log: Callable[[str, str], None] | None = None,
+                 prepare_gait: Callable[[SwimmerConfig], PreparedGait] = prepare) -> None:
+        self.lock = threading.RLock()
+        self._log = log or (lambda level, text: None)
+        self.config = config
+        if config.dimensionless:
+            self._log("warning", f"species = {config.values['species']!r} has no physical "
+                                 "scales: running dimensionless (set length_scale and "
+                                 "time_scale, in m and s, for SI output)")
+        self._log("info", f"preparing {config.values['species']} {config.values['chirality']} "
+                          f"{config.model}, M = {config.resolution.modes}")
+        self.prepared = prepare_gait(config)
+        self._log("info", f"gait ready in {self.prepared.prepare_time:.2f} s: "
+                          f"{self.prepared.describe()}")
+        self.sim = Simulation(self.prepared, config.run.steps_per_period)
+        self.clock = TickClock(config.run.publish_rate, config.run.tick_dt, 0.0, now)
+        self.worker = GaitWorker(prepare_gait, now)
+        self.window = DiagnosticsWindow(0.0, now)
+        self.paused = False
+        self.gait_error = ""
+        self.gait_changes = 0
+        self.gait_change_latency = 0.0
+        self.last_solve_time = self.prepared.prepare_time
+        #: configuration to put back in the parameters after a failed gait change
+        self.revert: SwimmerConfig | None = None
+        self.on_gait_change: Callable[[PreparedGait], None] | None = None
+        self._target = config.solve_key
+        self._now = now
+
+    # ---------------------------------------------------------------- configuration
+    def apply(self, new: SwimmerConfig) -> None:
+        """Make ``new`` the configuration: run settings now, a gait change when its solve key
+        differs from the running (or requested) one; going back to the running gait drops the
+        request in flight."""
+        with self.lock:
+            old, self.config = self.config, new
+            run = new.run
+            self.sim.steps_per_period = run.steps_per_period
+            if (run.publish_rate, run.real_time_factor) != (old.run.publish_rate,
+                                                            old.run.real_time_factor):
+                self.clock.anchor(run.publish_rate, run.tick_dt, self.sim.t)
+            if new.solve_key == self._target:
+                return
+            self._target = new.solve_key
+            if new.solve_key == self.prepared.config.solve_key:
+                self.worker.cancel()
+            else:
+                self.worker.request(new)
+                self._log("info", f"preparing {new.values['species']} "
+                                  f"{new.values['chirality']} {new.model}, M = "
+                                  f"{new.resolution.modes} ({new.resolution.time_samples} "
+                                  "solves)")
+
+    def _take_change(self) -> None:
+        change: GaitChange | None = self.worker.take()
+        if change is None:
+            return
+        if change.prepared is None:
+            self.gait_error = change.error
+            self._log("error", f"gait change failed, keeping the running gait ({change.error})")
+            self._target = self.prepared.config.solve_key
+            self.revert = self.prepared.config
+            return
+        self.gait_error = ""
+        self.prepared = change.prepared
+        self.sim.swap(change.prepared)
+        self.last_solve_time = change.prepared.prepare_time
+        self.gait_changes += 1
+        self.gait_change_latency = change.latency
+        if self.on_gait_change is not None:
+            self.on_gait_change(change.prepared)
+        self._log("info", f"gait changed in {change.latency:.2f} s (solve "
+                          f"{change.prepared.prepare_time:.2f} s): {change.prepared.describe()}")
+
+    # ---------------------------------------------------------------- the loop
+    def wait(self) -> float:
+        """Seconds until the next tick is due (a paused runtime answers 0.02 and takes any
+        finished gait change meanwhile)."""
+        with self.lock:
+            if self.paused:
+                self._take_change()
+                return 0.02
+            return self.clock.wait()
+
+    def tick(self) -> Frame | None:
+        """Advance to the newest due tick and return its frame (None while paused)."""
+        with self.lock:
+            if self.paused:
+                return None
+            start = time.perf_counter()
+            self._take_change()
+            previous, now, skipped = self.clock.advance()
+            self.sim.advance(self.clock.sim_time() - self.sim.t)
+            frame = self._frame(previous, now)
+            self.window.tick(time.perf_counter() - start, skipped, frame.flagellum is not None)
+            return frame
+
+    def _frame(self, previous: int, now: int, everything: bool = False,
+               reset: bool = False) -> Frame:
+        run, sim = self.config.run, self.sim
+        u, w = sim.twist()
+        flag, width = None, 0.0
+        if everything or self.clock.crossed(run.cloud_rate, previous, now):
+            flag = sim.flagellum(run.cloud_stride, run.viscosity)
+            width = 2.0 * float(self.prepared.scales.to_si_length(self.prepared.gait.a))
+        trail = everything or self.clock.crossed(run.path_rate, previous, now)
+        return Frame(sim.t, sim.x.copy(), sim.q.copy(), u, w, flag, width, trail, reset)
+
+    # ---------------------------------------------------------------- controls
+    def pause(self, pause: bool) -> str:
+        """Pause (the simulation clock stops) or resume (the schedule restarts now)."""
+        with self.lock:
+            if pause != self.paused:
+                self.paused = pause
+                if not pause:
+                    self.clock.anchor(self.clock.rate, self.clock.dt, self.sim.t)
+            return f"{'paused' if self.paused else 'running'} at t = {self.sim.t:.6f} s"
+
+    def step(self) -> tuple[Frame | None, str]:
+        """One tick of simulation time while paused: (frame, message); (None, why) else."""
+        with self.lock:
+            if not self.paused:
+                return None, "step is only allowed while paused: call ~/pause with data: true"
+            self._take_change()
+            dt = self.config.run.tick_dt
+            self.sim.advance(dt)
+            return self._frame(0, 0, everything=True), (f"stepped {dt:.6g} s to t = "
+                                                        f"{self.sim.t:.6f} s")
+
+    def reset(self) -> Frame:
+        """Back to t = 0 at the origin, axes aligned (the gait is kept); the trail restarts."""
+        with self.lock:
+            self.sim.reset()
+            self.clock.anchor(self.clock.rate, self.clock.dt, 0.0)
+            return self._frame(0, 0, everything=True, reset=True)
+
+    # ---------------------------------------------------------------- reporting
+    def diagnostics(self, *, bag_error: str = "", recording: str = "",
+                    recorded: int = 0) -> tuple[str, str, dict[str, object]]:
+        """(level, message, values) of the window just closed (see :func:`status`)."""
+        with self.lock:
+            figures = self.window.close(self.sim.t)
+            prep, cfg = self.prepared, self.prepared.config
+            pending = self.worker.pending
+            preparing = "" if pending is None else (f"{pending.values['species']} "
+                                                    f"{pending.values['chirality']}")
+            level, message = status(paused=self.paused, overruns=figures["overruns_window"],
+                                    window=figures["window_s"], dimensionless=cfg.dimensionless,
+                                    gait_error=self.gait_error, bag_error=bag_error,
+                                    preparing=preparing)
+            values: dict[str, object] = {
+                **{k: v for k, v in figures.items() if k != "window_s"},
+                "real_time_factor_target": self.config.run.real_time_factor,
+                "overruns_total": self.clock.overruns,
+                "solve_time_s": self.last_solve_time,
+                "gait_changes": self.gait_changes,
+                "gait_change_latency_s": self.gait_change_latency,
+                "preparing": preparing,
+                "sim_time_s": self.sim.t,
+                "paused": self.paused,
+                "species": cfg.values["species"],
+                "chirality": cfg.values["chirality"],
+                "model": cfg.model,
+                "modes": cfg.resolution.modes,
+                "mean_speed_m_s" if not cfg.dimensionless else "mean_speed_dimensionless":
+                    float(np.linalg.norm(prep.mean_velocity_si)),
+                "efficiency": prep.result.eta,
+                "recording": recording,
+                "recorded_messages": recorded,
+            }
+            return level, message, values
