@@ -28,7 +28,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.rviz")
                                            + glob("config/*.json"))),
-        # `ros2 run` looks in lib/<pkg>; pip puts console scripts in bin/ (ros2.md §4)
+        # `ros2 run` looks in lib/<pkg>; pip puts console scripts in bin/ (see launchers/)
         (f"lib/{PACKAGE}", sorted(glob("launchers/*"))),
     ],
     install_requires=["numpy", "scipy", "mcap", "pyyaml", "threadpoolctl"],

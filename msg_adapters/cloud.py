@@ -2,7 +2,7 @@
 
 The cloud has float32 fields ``x y z`` (m, world frame), ``s`` (arc length, m) and
 ``fx fy fz`` (force density on the filament, N/m), little-endian, dense, one row. The data is
-assigned as ``bytes`` (assigning a numpy array is ~25× slower in rclpy, ros2.md §2).
+assigned as ``bytes`` (assigning a numpy array is ~25× slower in rclpy).
 """
 
 from __future__ import annotations

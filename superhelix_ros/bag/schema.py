@@ -1,4 +1,4 @@
-"""ROS 2 message definitions for MCAP schemas (ros2.md §3), from the installed packages.
+"""ROS 2 message definitions for MCAP schemas (docs/ros.md "Bags"), from the installed packages.
 
 A schema of encoding ``ros2msg`` is the type's ``.msg`` text, then for every dependency (each
 once) a line of 80 ``=``, a line ``MSG: pkg/Type`` and that type's ``.msg`` text. Dependencies

@@ -1,4 +1,5 @@
-"""MCAP writer in the ROS 2 profile (ros2.md §3), on its own thread, durable against SIGKILL.
+"""MCAP writer in the ROS 2 profile (docs/ros.md "Bags"), on its own thread, durable against
+SIGKILL.
 
 Schemas ``pkg/msg/Type`` (encoding ``ros2msg``, full definition), channels with ``cdr`` encoding
 and ``offered_qos_profiles`` / ``topic_type_hash`` metadata, zstd chunks, a summary with

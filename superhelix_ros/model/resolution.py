@@ -33,6 +33,9 @@ MIN_PANELS = 6
 GRADING = 64.0
 #: Time samples per period for c = 0 (the body-frame signals are smooth and 2π-periodic).
 TIME_SAMPLES = 4
+#: The definiteness limit is searched up to this many modes (ε below about 1e-270): far more
+#: than any resolution that fits in memory, so a larger limit changes nothing.
+MAX_LIMIT = 1 << 20
 #: A default resolution capped by the definiteness limit below this fraction of the modes the
 #: gait needs is refused as unresolvable.
 MIN_CAPPED_FRACTION = 0.6
@@ -72,10 +75,12 @@ def definiteness_limit(epsilon: float) -> int:
     tangential eigenvalue ``2(c0 - L_n)`` of the straight-rod SBT operator."""
     c0 = log_parameter(epsilon)
     n = 1
-    while True:
+    while n < MAX_LIMIT:
         n *= 2
         if log_eigenvalues(n)[-1] >= c0:
             break
+    else:  # ε so small that no resolution that fits in memory reaches the limit
+        return MAX_LIMIT
     ln = log_eigenvalues(n)
     return int((ln < c0).sum())
 

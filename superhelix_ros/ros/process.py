@@ -1,4 +1,4 @@
-"""The life of a ROS 2 process (ros2.md §2 "Shutdown"): own SIGINT/SIGTERM handlers setting an
+"""The life of a ROS 2 process: own SIGINT/SIGTERM handlers setting an
 event, ``rclpy.init`` without rclpy's signal handlers, a ``spin_once`` loop until the event (or a
 deadline), then close, ``executor.shutdown``, ``destroy_node``, ``rclpy.shutdown`` — exit 0
 with no traceback. Start-up errors print one line ``<prog>: error: …`` and exit 2."""

@@ -1,4 +1,4 @@
-"""QoS profiles of the swimmer's topics (ros2.md §4) and their rosbag2 dictionary form.
+"""QoS profiles of the swimmer's topics (docs/ros.md "Topics") and their rosbag2 dictionary form.
 
 State: reliable, keep last 10. Point clouds: sensor data (best effort, keep last 5). ``/clock``:
 best effort, keep last 1. ``/tf``: reliable, keep last 100. :func:`profile_dict` and
