@@ -49,7 +49,7 @@ def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float |
     if args.species:
         sp = get_species(args.species)
         return preset(sp.name, chi, **overrides), sp.name, wavelength_factor(sp, chi)
-    missing = [k for k in GAIT_FIELDS if k not in overrides and k != "c"]
+    missing = Gait.missing_fields(overrides)
     if missing:
         raise SuperhelixError(
             "without --species give the whole gait: missing " + ", ".join(f"--{m}" for m in missing)
@@ -218,7 +218,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
                 "none")
     out = summarize(data)
     if args.plot:
-        out["plot"] = str(plot(data, args.plot))
+        out["plot"] = str(plot(data, args.plot, out))
     for warning in out["warnings"]:
         print(f"superhelix: warning: {warning}", file=sys.stderr)
     if args.json:
@@ -240,8 +240,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         print(f"gait         {record.get('species')} {record.get('chirality')} "
               f"{record.get('model')}: "
               + "  ".join(f"{k}={gait[k]:.5g}" for k in GAIT_FIELDS if k in gait))
-        core = record.get("U_mean_si") if not out["dimensionless"] else record.get("U_mean")
-        print(f"core <U>     {_vector(core, scale, unit)}  (long-time mean of the gait)")
+        print(f"core <U>     {_vector(out['core_mean_velocity'], scale, unit)}  (long-time "
+              "mean of the gait)")
     print(f"<U> lab      {_vector(out['mean_lab_velocity'], scale, unit)}"
           + (f"  speed {out['mean_speed'] * scale:.4g} {unit}" if out["mean_speed"] else "")
           + (f"  (poses on {out['pose_topic']})" if out["pose_topic"] else ""))
@@ -304,13 +304,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.species:
         get_species(args.species)
     axes = [parse_axis(g) for g in args.grid]
-    given = {name for name, _ in axes} | set(_fixed_values(args.set))
-    missing = [k for k in GAIT_FIELDS if k != "c" and k not in given
-               and not (k == "a" and "eps" in given)]
+    fixed = _fixed_values(args.set)
+    given = {name for name, _ in axes} | set(fixed)
+    missing = Gait.missing_fields(given | ({"a"} if "eps" in given else set()))
     if not args.species and missing:
         raise SuperhelixError("without --species the grid and --set must give every gait field "
                               f"but c: missing {', '.join(missing)} (or pass --species)")
-    points = expand(axes, _fixed_values(args.set), args.species, _chiralities(args.chirality),
+    points = expand(axes, fixed, args.species, _chiralities(args.chirality),
                     _models(args.model))
     store = ResultStore(args.out)
     if store.skipped:

@@ -220,6 +220,7 @@ def summarize(data: BagData) -> dict[str, Any]:
     out["accuracy"] = None
     rec = data.record
     core = None if rec is None else (rec.U_mean if _dimensionless(data) else rec.U_mean_si)
+    out["core_mean_velocity"] = core
     if core is not None and mean_u is not None and np.linalg.norm(core) > 0:
         gap = float(np.linalg.norm(mean_u - np.array(core)) / np.linalg.norm(core))
         out["lab_vs_core_relative"] = gap
@@ -254,7 +255,7 @@ def _equal_3d(ax, points: np.ndarray) -> None:
     ax.set_box_aspect((1, 1, 1))
 
 
-def plot(data: BagData, out: str | os.PathLike) -> Path:
+def plot(data: BagData, out: str | os.PathLike, summary: dict[str, Any] | None = None) -> Path:
     """PNG of a run: the trajectory at equal scale (start, end, mean velocity), the lab-frame
     velocity E(q)U over the last beats with the run's means, and the last flagellum at equal
     scale coloured by arc length (µm and µm/s for SI bags, model units otherwise)."""
@@ -264,7 +265,7 @@ def plot(data: BagData, out: str | os.PathLike) -> Path:
     dimensionless = _dimensionless(data)
     scale, unit, vunit = (1.0, "1/k_m", "c_m") if dimensionless else (1e6, "µm", "µm/s")
     tunit = "1/(c_m k_m)" if dimensionless else "s"
-    summary = summarize(data)
+    summary = summarize(data) if summary is None else summary
     period = beat_period(data)
     fig = plt.figure(figsize=(16, 5.6))
     # trajectory
@@ -320,10 +321,8 @@ def plot(data: BagData, out: str | os.PathLike) -> Path:
                               f"{rec.model.upper()}" if rec else "")
     fig.suptitle(title)
     beats = summary["beats"]
-    core = None
-    if rec is not None:
-        core = rec.U_tilde if dimensionless else (
-            float(np.linalg.norm(rec.U_mean_si)) * scale if rec.U_mean_si else None)
+    core = summary["core_mean_velocity"]
+    core = None if core is None else float(np.linalg.norm(core)) * scale
     caption = (f"{summary['duration_s']:.1f} s recorded"
                + (f", {beats:.1f} beats" if beats is not None else "")
                + (f"; core long-time speed {core:.3g} {vunit}" if core is not None else "")

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, replace
 from functools import cached_property
 from typing import Any
@@ -94,12 +95,19 @@ class Gait(Superhelix):
 
         return preset(species, chirality, **overrides)
 
+    @staticmethod
+    def missing_fields(given: Iterable[str]) -> list[str]:
+        """The fields a gait given field by field still needs: every one of
+        :data:`GAIT_FIELDS` but c (which defaults to 0)."""
+        given = set(given)
+        return [k for k in GAIT_FIELDS if k != "c" and k not in given]
+
     @classmethod
     def from_fields(cls, chirality: Chirality | str | int, **fields: float | None) -> Gait:
         """A gait given field by field (simulation values, no correction): R, K, r, N, a are
         needed, c defaults to 0; a missing field raises GaitError naming it."""
         fields = {k: v for k, v in fields.items() if v is not None}
-        missing = [k for k in GAIT_FIELDS if k not in fields and k != "c"]
+        missing = cls.missing_fields(fields)
         if missing:
             raise GaitError(f"without a species every gait field is needed: missing "
                             f"{', '.join(missing)}")

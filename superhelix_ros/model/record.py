@@ -16,7 +16,6 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
-from .chirality import Chirality
 from .gait import GAIT_FIELDS
 from .swimming import SwimResult
 from .units import Scales
@@ -31,6 +30,9 @@ UNITS = {
     "wall_time": "s",
     "error_estimate": "relative change of U_tilde and eta on refinement",
 }
+
+#: Default relative tolerance of a converged result (``converged`` is ``error_estimate <=``).
+TOLERANCE = 1e-3
 
 #: Flat columns of :meth:`RunRecord.as_row` (the sweep CSV, after its key).
 ROW_FIELDS = ("species", "chirality", "model", *GAIT_FIELDS, "eps", "modes", "panels",
@@ -78,7 +80,7 @@ class RunRecord:
         if solver is not None:
             res.update(graded_panels=solver.disc.panels, nodes=solver.disc.size)
         return cls(
-            species=species, chirality=Chirality.parse(g.chirality).label, model=result.model,
+            species=species, chirality=g.chirality.label, model=result.model,
             gait={k: float(getattr(g, k)) for k in GAIT_FIELDS}, L=float(result.L),
             eps=float(result.eps), c0=float(result.c0), resolution=res,
             U_mean=_floats(result.U_mean), U_tilde=float(result.U_tilde),
@@ -155,7 +157,4 @@ class RunRecord:
             record = None
         return record, parsed
 
-
-#: Default relative tolerance of a converged result (``converged`` is ``error_estimate <=``).
-TOLERANCE = 1e-3
 

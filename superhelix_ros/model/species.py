@@ -129,5 +129,5 @@ def gait_from(species: str | None, chirality: Chirality | str | int,
     """:meth:`Gait.from_preset` with ``fields`` as simulation values when a species is given,
     else :meth:`Gait.from_fields` (every field but c needed)."""
     if species:
-        return preset(species, chirality, **{k: v for k, v in fields.items() if v is not None})
+        return preset(species, chirality, **fields)
     return Gait.from_fields(chirality, **fields)

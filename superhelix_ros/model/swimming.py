@@ -164,7 +164,7 @@ def body_mean_velocity(gait: Gait, signals: BodySignals) -> np.ndarray:
 
 def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None,
          modes: int | None = None, progress: Callable[[], None] | None = None) -> SwimResult:
-    """Mean swimming of a gait (docs/docs/model.md §4): sample the c = 0 period, integrate the lab
+    """Mean swimming of a gait (docs/model.md §4): sample the c = 0 period, integrate the lab
     screw ``g_T`` with Magnus steps, take its exact long-time mean velocity and
     ``η = ξ∥ L Ũ² / ⟨P⟩``."""
     start = time.perf_counter()

@@ -150,7 +150,6 @@ class SwimmerNode(Node):
         with self.runtime.lock:
             self.runtime.apply(new)
             self._trail.resize(new.run.path_length)
-            self._trail.frame_id = new.run.world_frame
         if new.run.diagnostics_rate != old.run.diagnostics_rate:
             self._start_diagnostics(new.run.diagnostics_rate)
         if new.run.bag_path != old.run.bag_path:
@@ -228,8 +227,9 @@ class SwimmerNode(Node):
     def _record(self, path: str) -> None:
         topics = [(p.topic_name, type_name_of(p.msg_type), profile_dict(p.qos_profile))
                   for p in self.topic_publishers.values()]
-        with self.runtime.lock:
-            self.bags.switch(path, topics, self._metadata)
+        with self.runtime.lock:  # a consistent record; the file is opened outside the lock
+            metadata = self._metadata()
+        self.bags.switch(path, topics, metadata)
 
     # ------------------------------------------------------------------ services
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response):

@@ -79,6 +79,11 @@ class SwimmerConfig:
         """What the period solve depends on: equal keys share one preparation."""
         return (self.gait, self.model, self.resolution)
 
+    def describe(self) -> str:
+        """``species chirality model, M = modes`` (for logs and /diagnostics)."""
+        return (f"{self.values['species']} {self.values['chirality']} {self.model}, "
+                f"M = {self.resolution.modes}")
+
     @property
     def species(self) -> str | None:
         """The preset's name, or None for a custom gait."""

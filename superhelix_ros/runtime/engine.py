@@ -66,8 +66,7 @@ class PreparedGait:
         cfg, res = self.config, self.result
         speed = float(np.linalg.norm(self.mean_velocity_si))
         unit = "(dimensionless)" if cfg.dimensionless else "m/s"
-        return (f"{cfg.values['species']} {cfg.values['chirality']} {cfg.model}, "
-                f"M = {cfg.resolution.modes}, U~ = {res.U_tilde:.4g} ({speed:.4g} {unit}), "
+        return (f"{cfg.describe()}, U~ = {res.U_tilde:.4g} ({speed:.4g} {unit}), "
                 f"eta = {100 * res.eta:.3g} %")
 
     @property

@@ -81,7 +81,7 @@ class BagSession:
         self.error = ""
 
     def switch(self, path: str, topics: Sequence[TopicSpec],
-               metadata: Callable[[], Mapping[str, str]]) -> None:
+               metadata: Mapping[str, str]) -> None:
         """Close the open bag and, unless ``path`` is '', record to ``path``."""
         old, self.recording, self.error = self.recording, None, ""
         if old is not None:
@@ -89,7 +89,7 @@ class BagSession:
         if not path:
             return
         try:
-            self.recording = Recording(path, topics, metadata(), on_error=self._failed)
+            self.recording = Recording(path, topics, metadata, on_error=self._failed)
         except BagError as err:
             self._failed(str(err))
             return

@@ -56,8 +56,7 @@ class SwimmerRuntime:
             self._log("warning", f"species = {config.values['species']!r} has no physical "
                                  "scales: running dimensionless (set length_scale and "
                                  "time_scale, in m and s, for SI output)")
-        self._log("info", f"preparing {config.values['species']} {config.values['chirality']} "
-                          f"{config.model}, M = {config.resolution.modes}")
+        self._log("info", f"preparing {config.describe()}")
         self.prepared = prepare_gait(config)
         self._log("info", f"gait ready in {self.prepared.prepare_time:.2f} s: "
                           f"{self.prepared.describe()}")
@@ -69,12 +68,10 @@ class SwimmerRuntime:
         self.gait_error = ""
         self.gait_changes = 0
         self.gait_change_latency = 0.0
-        self.last_solve_time = self.prepared.prepare_time
         #: configuration to put back in the parameters after a failed gait change
         self.revert: SwimmerConfig | None = None
         self.on_gait_change: Callable[[PreparedGait], None] | None = None
         self._target = config.solve_key
-        self._now = now
 
     # ---------------------------------------------------------------- configuration
     def apply(self, new: SwimmerConfig) -> None:
@@ -95,10 +92,8 @@ class SwimmerRuntime:
                 self.worker.cancel()
             else:
                 self.worker.request(new)
-                self._log("info", f"preparing {new.values['species']} "
-                                  f"{new.values['chirality']} {new.model}, M = "
-                                  f"{new.resolution.modes} ({new.resolution.time_samples} "
-                                  "solves)")
+                self._log("info", f"preparing {new.describe()} "
+                                  f"({new.resolution.time_samples} solves)")
 
     def _take_change(self) -> None:
         change: GaitChange | None = self.worker.take()
@@ -113,7 +108,6 @@ class SwimmerRuntime:
         self.gait_error = ""
         self.prepared = change.prepared
         self.sim.swap(change.prepared)
-        self.last_solve_time = change.prepared.prepare_time
         self.gait_changes += 1
         self.gait_change_latency = change.latency
         if self.on_gait_change is not None:
@@ -191,8 +185,7 @@ class SwimmerRuntime:
             figures = self.window.close(self.sim.t)
             prep, cfg = self.prepared, self.prepared.config
             pending = self.worker.pending
-            preparing = "" if pending is None else (f"{pending.values['species']} "
-                                                    f"{pending.values['chirality']}")
+            preparing = "" if pending is None else pending.describe()
             level, message = status(paused=self.paused, overruns=figures["overruns_window"],
                                     window=figures["window_s"], dimensionless=cfg.dimensionless,
                                     gait_error=self.gait_error, bag_error=bag_error,
@@ -201,7 +194,7 @@ class SwimmerRuntime:
                 **{k: v for k, v in figures.items() if k != "window_s"},
                 "real_time_factor_target": self.config.run.real_time_factor,
                 "overruns_total": self.clock.overruns,
-                "solve_time_s": self.last_solve_time,
+                "solve_time_s": prep.prepare_time,
                 "gait_changes": self.gait_changes,
                 "gait_change_latency_s": self.gait_change_latency,
                 "preparing": preparing,
