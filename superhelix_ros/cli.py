@@ -15,6 +15,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from .model import (
     GAIT_FIELDS,
     SPECIES,
@@ -294,6 +296,8 @@ def _models(text: str) -> tuple[str, ...]:
 
 
 def _scheduler(args: argparse.Namespace) -> str:
+    if args.workers is not None and args.workers < 1:
+        raise SuperhelixError(f"--workers = {args.workers} is out of range: allowed >= 1")
     return args.scheduler or ("serial" if args.workers == 1 else "local")
 
 
@@ -391,7 +395,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="same or opposite: minor vs major helix (default: opposite, as the "
                           "node)")
     for name in GAIT_FIELDS:
-        sim.add_argument(f"--{name}", type=float, help=f"simulation value of {name} (overrides)")
+        sim.add_argument(f"--{name}", type=float, metavar="VALUE",
+                         help=f"simulation value of {name} (overrides the preset)")
     sim.add_argument("--modes", type=int, help="Legendre modes (default: from the gait)")
     sim.add_argument("--convergence", action="store_true",
                      help="measure the accuracy: the change of U~ and eta when modes, "
@@ -466,6 +471,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.func(args)
     except SuperhelixError as exc:
         print(f"superhelix: error: {exc}", file=sys.stderr)
+        return 2
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:  # a gait far outside the model
+        print(f"superhelix: error: this input cannot be solved ({type(exc).__name__}: {exc}): "
+              "allowed gaits within the ranges of docs/model.md §1", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("superhelix: interrupted", file=sys.stderr)

@@ -183,6 +183,33 @@ def test_unwritable_path_and_full_disk_are_reported_clearly(tmp_path):
             BagWriter("/dev/full")
 
 
+def test_an_existing_bag_or_file_is_never_overwritten(tmp_path):
+    old = straight_run(tmp_path / "old.mcap", n=5)
+    before = old.read_bytes()
+    notes = tmp_path / "notes.txt"
+    notes.write_text("keep me")
+    for path in (old, notes):
+        with pytest.raises(BagError, match="exists: allowed a path that does not exist yet"):
+            BagWriter(path)
+    assert old.read_bytes() == before and notes.read_text() == "keep me"
+    full = tmp_path / "full_dir"
+    full.mkdir()
+    (full / "x").write_text("x")
+    with pytest.raises(BagError, match="exists and is not empty"):
+        BagWriter(full)
+
+
+def test_refused_repair_and_unknown_plot_format_leave_nothing_and_say_one_line(tmp_path, capsys):
+    text = tmp_path / "text.txt"
+    text.write_text("not a bag")
+    code, _, err = run_cli(capsys, "bag", "repair", str(text))
+    assert code == 2 and "not an MCAP file" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["text.txt"]  # no stray .repair file
+    bag = straight_run(tmp_path / "run.mcap", n=5)
+    code, _, err = run_cli(capsys, "analyze", str(bag), "--plot", str(tmp_path / "x.xyz"))
+    assert code == 2 and "cannot write the plot" in err and "Traceback" not in err
+
+
 FILL_DISK = """
 import resource, signal, sys
 from rclpy.serialization import serialize_message

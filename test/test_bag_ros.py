@@ -157,7 +157,8 @@ def test_replay_command_rejects_bad_input_with_one_line(tmp_path):
     bad = tmp_path / "bad.mcap"
     bad.write_text("nope")
     for args in ([str(bad)], [str(tmp_path / "missing.mcap")],
-                 [str(straight_run(tmp_path / "ok.mcap", n=5)), "--rate", "0"]):
+                 [str(straight_run(tmp_path / "ok.mcap", n=5)), "--rate", "0"],
+                 [str(tmp_path / "ok.mcap"), "--delay", "inf"]):
         out = subprocess.run([sys.executable, "-m", "superhelix_ros", "replay", *args],
                              capture_output=True, text=True, timeout=60)
         assert out.returncode == 2, out.stderr
@@ -181,6 +182,22 @@ def test_bag_path_changes_live_and_an_empty_path_finishes_the_file(graph, tmp_pa
     assert res.successful and swimmer.bags.recording is None
     assert graph.until(lambda: open_bag(path).complete, timeout=10)
     assert len(rosbags_read(path)["/swimmer/pose"]) > 100
+    # going back to the finished bag would overwrite it: refused with the reason, bag kept
+    before = path.read_bytes()
+    (res,) = graph.wait(client.set_parameters([Parameter("bag_path", value=str(path))])).results
+    assert not res.successful and "exists" in res.reason and "nothing is overwritten" in res.reason
+    assert swimmer.get_parameter("bag_path").value == "" and path.read_bytes() == before
+
+
+def test_node_started_on_an_existing_bag_exits_2_and_keeps_it(tmp_path):
+    path = straight_run(tmp_path / "old.mcap", n=5)
+    before = path.read_bytes()
+    out = subprocess.run([sys.executable, "-m", "superhelix_ros.ros.node", "--bag", str(path),
+                          "--duration", "5"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2, out.stderr
+    last = [line for line in out.stderr.splitlines() if line.strip()][-1]
+    assert last.startswith("swimmer_node: error: ") and "exists" in last
+    assert "Traceback" not in out.stderr and path.read_bytes() == before
 
 
 def test_replay_with_clock_publishes_the_bag_time(graph, tmp_path):

@@ -63,6 +63,10 @@ def test_command_line_gait_overrides_the_preset_without_correction():
         (["simulate", "--species", "lygaeus", "--chirality", "same", "--modes", "500"],
          "definiteness limit"),
         (["resistance", "--turns", "3", "--pitch-angle", "30", "--eps", "0.5"], "eps = 0.5"),
+        (["simulate", "--species", "culicoides_melleus", "--R", "1e300"], "cannot be solved"),
+        (["simulate", "--species", "culicoides_melleus", "--R", "1e-300"], "cannot be solved"),
+        (["sweep", "--species", "culicoides_melleus", "--grid", "R=1,2", "--workers", "-1"],
+         "--workers = -1 is out of range: allowed >= 1"),
     ],
 )
 def test_bad_input_exits_2_with_one_clear_line_and_no_traceback(args, words):

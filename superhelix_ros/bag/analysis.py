@@ -336,6 +336,8 @@ def plot(data: BagData, out: str | os.PathLike, summary: dict[str, Any] | None =
         fig.savefig(out, dpi=110)
     except OSError as err:
         raise BagError(f"cannot write the plot {out}: {err.strerror}") from None
+    except ValueError as err:  # matplotlib: an unknown file format
+        raise BagError(f"cannot write the plot {out}: {err}") from None
     finally:
         plt.close(fig)
     return out

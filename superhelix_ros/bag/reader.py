@@ -231,4 +231,6 @@ def repair(path: str | os.PathLike, output: str | os.PathLike | None = None) -> 
         os.replace(tmp, target)
     except OSError as err:
         raise BagError(f"cannot write the repaired bag {target}: {err.strerror}") from None
+    finally:
+        tmp.unlink(missing_ok=True)  # a refused or failed repair leaves nothing behind
     return target, bag

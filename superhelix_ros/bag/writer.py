@@ -8,6 +8,8 @@ this module imports no ROS. The file is flushed (the open chunk closed) at least
 ``flush_interval`` seconds: a killed process loses at most that much, and what it wrote reads
 back by scanning (:func:`superhelix_ros.bag.reader.repair`). A path ending in ``.mcap`` (or an
 existing file) is a bare MCAP; any other path is a rosbag2 bag directory with ``metadata.yaml``.
+An existing file or a non-empty bag directory is refused (:func:`check_new_bag`): a recording
+never replaces another.
 Write errors (full disk, unwritable path) stop the recording, are kept in :attr:`error` and
 reported through ``on_error``; the caller keeps running.
 """
@@ -29,7 +31,8 @@ from mcap.writer import CompressionType, Writer
 from .errors import BagError
 from .schema import message_definition, type_hash
 
-__all__ = ["INFINITE", "qos_yaml", "bag_file_path", "BagWriter", "METADATA_NAME"]
+__all__ = ["INFINITE", "qos_yaml", "bag_file_path", "check_new_bag", "BagWriter",
+           "METADATA_NAME"]
 
 #: rosbag2's spelling of an infinite duration in offered_qos_profiles.
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
@@ -65,6 +68,18 @@ def bag_file_path(path: str | os.PathLike) -> tuple[Path, Path | None]:
     return path / f"{path.name}_0.mcap", path
 
 
+def check_new_bag(path: str | os.PathLike) -> None:
+    """Refuse (BagError) a recording path that would overwrite something: an existing regular
+    file, or a bag directory that exists and is not empty. Nothing recorded is ever replaced."""
+    file_path, directory = bag_file_path(path)
+    if directory is not None and directory.exists() and any(directory.iterdir()):
+        raise BagError(f"bag directory {directory} exists and is not empty: allowed a new or "
+                       "empty directory (nothing is overwritten)")
+    if directory is None and file_path.is_file():  # a device (/dev/null) is no recording
+        raise BagError(f"{file_path} exists: allowed a path that does not exist yet (remove "
+                       "it or choose another name; nothing is overwritten)")
+
+
 class BagWriter:
     """Thread-backed MCAP writer: :meth:`add_topic`, :meth:`write`, :meth:`add_metadata` are
     cheap and thread-safe (they queue); :meth:`close` finishes the file (summary, footer)."""
@@ -83,11 +98,9 @@ class BagWriter:
         self._schemas: dict[str, int] = {}
         self._times: list[int] = []
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        check_new_bag(path)
         try:
             if self.directory is not None:
-                if self.directory.exists() and any(self.directory.iterdir()):
-                    raise BagError(f"bag directory {self.directory} exists and is not empty: "
-                                   "allowed a new or empty directory")
                 self.directory.mkdir(parents=True, exist_ok=True)
             self._stream = open(self.file_path, "wb")  # noqa: SIM115 - closed in close()
             self._writer = Writer(self._stream, chunk_size=chunk_size,

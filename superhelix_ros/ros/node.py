@@ -30,7 +30,9 @@ from visualization_msgs.msg import Marker
 from msg_adapters.frame import HAS_TF, frame_messages
 from msg_adapters.state import Trail
 
+from ..bag.errors import BagError
 from ..bag.schema import type_name_of
+from ..bag.writer import check_new_bag
 from ..runtime.config import SwimmerConfig, preset_fields, validate
 from ..runtime.parameters import PARAMETERS, PRESET_KEYS, TYPE_NAMES, ConfigError
 from ..runtime.recording import BagSession
@@ -85,6 +87,8 @@ class SwimmerNode(Node):
             self.get_logger().warning(f"ignoring unknown parameters {', '.join(unknown)}: "
                                       f"allowed {', '.join(PARAMETERS)}")
         config = validate(self._values())
+        if config.run.bag_path:
+            check_new_bag(config.run.bag_path)  # start-up: an existing bag is an error (exit 2)
         self.runtime = SwimmerRuntime(config, log=self._log)
         self.runtime.on_gait_change = self._gait_changed
         self._candidate: SwimmerConfig = config
@@ -139,8 +143,12 @@ class SwimmerNode(Node):
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
         """Whole-set validation: the merged parameter set must give a runnable configuration."""
         try:
-            self._candidate = validate(self._values(params))
-        except ConfigError as err:
+            candidate = validate(self._values(params))
+            path = candidate.run.bag_path
+            if path and path != self.runtime.config.run.bag_path:
+                check_new_bag(path)
+            self._candidate = candidate
+        except (ConfigError, BagError) as err:
             self.get_logger().warning(f"parameter change rejected: {err}")
             return SetParametersResult(successful=False, reason=str(err))
         return SetParametersResult(successful=True)
@@ -270,7 +278,7 @@ def _parser() -> argparse.ArgumentParser:
                     " -p real_time_factor:=0.5 (parameters: docs/ros.md)")
     parser.add_argument("--bag", default=None, metavar="PATH",
                         help="record every published message to PATH (.mcap file or rosbag2 "
-                             "directory); same as -p bag_path:=PATH")
+                             "directory; an existing one is refused); same as -p bag_path:=PATH")
     parser.add_argument("--duration", type=float, default=None,
                         help="stop after this many wall-clock seconds (default: run until "
                              "SIGINT/SIGTERM)")

@@ -126,8 +126,8 @@ def main(argv: list[str] | None = None, prog: str = "bag_player") -> int:
     opts, argv = parse_args(_parser(prog), argv)
     if not opts.rate > 0:
         return fail(prog, f"--rate = {opts.rate} is out of range: allowed > 0")
-    if opts.delay < 0:
-        return fail(prog, f"--delay = {opts.delay} is out of range: allowed >= 0")
+    if not 0 <= opts.delay < 1e6:
+        return fail(prog, f"--delay = {opts.delay} is out of range: allowed 0 <= s < 1e6")
 
     def replay(player: BagPlayer, stop: threading.Event) -> None:
         stop.wait(opts.delay)

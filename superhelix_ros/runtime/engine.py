@@ -65,9 +65,8 @@ class PreparedGait:
         """One line for logs: species, chirality, model, modes, Ũ, speed, η."""
         cfg, res = self.config, self.result
         speed = float(np.linalg.norm(self.mean_velocity_si))
-        unit = "(dimensionless)" if cfg.dimensionless else "m/s"
-        return (f"{cfg.describe()}, U~ = {res.U_tilde:.4g} ({speed:.4g} {unit}), "
-                f"eta = {100 * res.eta:.3g} %")
+        si = "" if cfg.dimensionless else f" ({speed:.4g} m/s)"
+        return f"{cfg.describe()}, U~ = {res.U_tilde:.4g}{si}, eta = {100 * res.eta:.3g} %"
 
     @property
     def period_si(self) -> float:
