@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2
 from support.graph import Graph
@@ -88,8 +89,12 @@ def test_kill_9_loses_at_most_the_last_second_and_repair_makes_it_readable(graph
 
 
 def _replay(graph: Graph, bag: Path, rate: float) -> TopicMonitor:
-    mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, STATE_QOS),
-                                   "/swimmer/flagellum": (PointCloud2, CLOUD_QOS)},
+    # deep reader queues, as bag_recorder keeps: a Python callback that lags behind a 400 Hz
+    # burst on a loaded machine must not lose messages to a keep-last-10 reader history
+    deep_state = QoSProfile(depth=1000, reliability=STATE_QOS.reliability)
+    deep_cloud = QoSProfile(depth=1000, reliability=CLOUD_QOS.reliability)
+    mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, deep_state),
+                                   "/swimmer/flagellum": (PointCloud2, deep_cloud)},
                                   raw=True, context=graph.context))
     player = BagPlayer(str(bag), rate=rate, context=graph.context)
     assert graph.until(lambda: player.count_subscribers("/swimmer/pose") > 0 and
