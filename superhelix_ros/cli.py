@@ -32,8 +32,7 @@ from .model import (
     species_names,
     swim,
 )
-from .model.convergence import convergence_report
-from .model.record import TOLERANCE
+from .model.accuracy import TOLERANCE
 from .model.species import wavelength_factor
 from .progress import ProgressBar
 
@@ -60,18 +59,16 @@ def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float |
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """``superhelix simulate``: mean swimming of one gait."""
+    """``superhelix simulate``: mean swimming of one gait, certified to ``--tol``."""
     gait, species, factor = _gait_from_args(args)
-    result = swim(gait, model=args.model, modes=args.modes)
-    report = None
-    if args.convergence:
-        report = convergence_report(gait, model=args.model, resolution=result.resolution)
-    record = RunRecord.from_result(result, species=species,
-                                   error_estimate=report["estimate"] if report else None)
+    result = swim(gait, model=args.model, modes=args.modes, panels=args.panels,
+                  time_samples=args.time_samples, tol=args.tol)
+    record = RunRecord.from_result(result, species=species)
+    acc = result.accuracy
     if args.json:
         out = record.as_json()
-        if report is not None:
-            out["convergence"] = report
+        if args.convergence:
+            out["levels"] = list(acc.history)
         print(json.dumps(out))
         return 0
     chir = gait.chirality.label
@@ -99,19 +96,25 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         sc = Scales.from_wave(gait.k_m, gait.c_m)
         print(f"physical     mean speed {sc.to_si_velocity(result.U_tilde) * 1e6:.4g} um/s, "
               f"time unit {sc.time * 1e3:.4g} ms, length unit {sc.length * 1e6:.4g} um")
-    if report is not None:
-        est = report["estimate"]
-        verdict = "converged" if record.converged else "NOT converged"
-        print(f"accuracy     {verdict}: largest relative change of U~, eta on refinement "
-              f"{est:.2e} (tolerance {TOLERANCE:g})")
-    else:
-        print("accuracy     default resolution (presets converged to 1e-3 in U~ and eta);"
-              " --convergence measures this gait")
+    print(f"accuracy     {acc.summary()}")
+    print(f"             (relative, the larger of U~ and eta; {acc.levels} resolution"
+          f"{'s' if acc.levels > 1 else ''} tried; docs/model.md §3)")
+    if args.convergence:
+        for level in acc.history:
+            r = level["resolution"]
+            parts = "  ".join(f"{k} {level[k]:.1e}" if level[k] is not None else f"{k} -"
+                              for k in ("modes", "panels", "time"))
+            print(f"  level      M {r['modes']:4d}  panels {r['panels']:4d}  time samples "
+                  f"{r['time_samples']:3d}:  {parts}  (rcond {level['rcond']:.1e})")
+    if not acc.converged:
+        print(f"superhelix: warning: not converged to {acc.tolerance:g}: {acc.summary()}",
+              file=sys.stderr)
     print(f"wall time    {result.wall_time:.3f} s")
     return 0
 
 
-def table_rows(model: str, progress: ProgressBar | None = None) -> list[dict[str, Any]]:
+def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOLERANCE
+               ) -> list[dict[str, Any]]:
     """All species × both chiralities, with the published and converged reference values where
     they exist (docs/model.md §6)."""
     rows = []
@@ -123,20 +126,20 @@ def table_rows(model: str, progress: ProgressBar | None = None) -> list[dict[str
             gait = preset(name, chi)
             counter = {"n": 0}
 
-            def tick(case=case, label=f"{name} {chi.label}", counter=counter):
+            def tick(note, case=case, label=f"{name} {chi.label}", counter=counter):
                 counter["n"] += 1
                 if progress is not None:
-                    progress.update(case + counter["n"] / 4.0 * 0.999, label)
+                    progress.update(case + 1.0 - 0.9 ** counter["n"], label)
 
-            result = swim(gait, model=model, progress=tick)
+            result = swim(gait, model=model, tol=tol, progress=tick)
             rec = RunRecord.from_result(result, species=name).as_json()
             sign = chi.sign
-            for source in ("published", "converged"):
+            for source, key in (("published", "published"), ("converged", "reference")):
                 ref = getattr(sp, source) or {}
                 if f"U{sign}" in ref:
-                    rec[source] = {"U_tilde": ref[f"U{sign}"], "eta": ref[f"eta{sign}"]}
-                    rec[source]["dU"] = result.U_tilde / ref[f"U{sign}"] - 1
-                    rec[source]["deta"] = result.eta / ref[f"eta{sign}"] - 1
+                    rec[key] = {"U_tilde": ref[f"U{sign}"], "eta": ref[f"eta{sign}"]}
+                    rec[key]["dU"] = result.U_tilde / ref[f"U{sign}"] - 1
+                    rec[key]["deta"] = result.eta / ref[f"eta{sign}"] - 1
             rows.append(rec)
             if progress is not None:
                 progress.update(case + 1, f"{name} {chi.label}")
@@ -147,7 +150,7 @@ def cmd_table(args: argparse.Namespace) -> int:
     """``superhelix table``: the species table."""
     start = time.perf_counter()
     bar = ProgressBar(2 * len(SPECIES))
-    rows = table_rows(args.model, bar)
+    rows = table_rows(args.model, bar, args.tol)
     bar.close()
     total = time.perf_counter() - start
     if args.json:
@@ -157,23 +160,25 @@ def cmd_table(args: argparse.Namespace) -> int:
           " the converged reference (docs/model.md §6)")
     head = (f"{'species':20s} {'chir':8s} {'modes':>5s} {'U~':>8s} {'<U_z>':>9s} {'eta %':>7s}"
             f" {'V meas':>6s} {'U~ pub':>7s} {'dU':>7s} {'eta pub':>7s} {'deta':>7s}"
-            f" {'U~ conv':>7s} {'dU':>8s}")
+            f" {'U~ conv':>7s} {'dU':>8s} {'error':>7s}")
     print(head)
     print("-" * len(head))
     for row in rows:
         sp = SPECIES[row["species"]]
-        pub, conv = row.get("published"), row.get("converged")
+        pub, conv = row.get("published"), row.get("reference")
         line = (f"{row['species']:20s} {row['chirality']:8s} {row['resolution']['modes']:5d} "
                 f"{row['U_tilde']:8.4f} {row['Uz_mean']:+9.4f} {row['eta'] * 100:7.3f} "
                 f"{sp.V if sp.V is not None else float('nan'):6.2f}")
-        if pub:
-            line += (f" {pub['U_tilde']:7.3f} {pub['dU'] * 100:+6.1f}% {pub['eta'] * 100:7.2f}"
-                     f" {pub['deta'] * 100:+6.1f}%")
-        if conv:
-            line += f" {conv['U_tilde']:7.4f} {conv['dU'] * 100:+7.3f}%"
-        print(line.replace("nan", "  - "))
-    print("accuracy: the default resolution keeps every preset within 1e-3 of a finer solve in "
-          "U~ and eta (superhelix simulate --convergence checks one gait)")
+        line += (f" {pub['U_tilde']:7.3f} {pub['dU'] * 100:+6.1f}% {pub['eta'] * 100:7.2f}"
+                 f" {pub['deta'] * 100:+6.1f}%" if pub else " " * 32)
+        line += (f" {conv['U_tilde']:7.4f} {conv['dU'] * 100:+7.3f}%" if conv else " " * 17)
+        flag = "" if row["converged"] else " NOT CONVERGED"
+        print(line.replace("nan", "  - ") + f" {row['error_estimate']:7.1e}{flag}")
+    worst = max(row["error_estimate"] for row in rows)
+    bad = sum(1 for row in rows if not row["converged"])
+    print(f"accuracy: 'error' is each row's certified error estimate (relative, the larger of "
+          f"U~ and eta); largest {worst:.1e}, tolerance {args.tol:g}: "
+          + ("every row converged" if not bad else f"{bad} rows NOT converged"))
     print(f"wall time {total:.1f} s")
     return 0
 
@@ -316,6 +321,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                               f"but c: missing {', '.join(missing)} (or pass --species)")
     points = expand(axes, fixed, args.species, _chiralities(args.chirality),
                     _models(args.model))
+    scheduler = _scheduler(args)  # bad options are refused before any file is touched
     store = ResultStore(args.out)
     if store.skipped:
         print(f"superhelix: warning: skipped {store.skipped} torn or malformed lines of "
@@ -324,7 +330,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         store.forget_failed()
     bar = ProgressBar(len(points))
     try:
-        rows = run_sweep(points, store, _scheduler(args), args.workers, not args.no_convergence,
+        rows = run_sweep(points, store, scheduler, args.workers, args.tol,
                          lambda done, total: bar.update(done, f"{done}/{total} points"))
     except KeyboardInterrupt:
         bar.close()
@@ -332,16 +338,22 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"{args.out}; run the same command again to finish", file=sys.stderr)
         return 130
     bar.close()
-    failed = [r for r in rows if r["status"] != "ok"]
+    failed = [r for r in rows if r["status"] == "error"]
+    short = [r for r in rows if r["status"] == "unconverged"]
     estimates = [r["error_estimate"] for r in rows if r.get("error_estimate") is not None]
-    accuracy = (f"; largest error estimate {max(estimates):.2e}" if estimates else
-                "; no error estimates (--no-convergence)")
-    print(f"{len(rows)} points in {args.out} ({len(failed)} failed{accuracy})")
+    accuracy = (f"; largest error estimate {max(estimates):.1e}, tolerance {args.tol:g}"
+                if estimates else "")
+    print(f"{len(rows)} points in {args.out} ({len(failed)} failed, {len(short)} not converged"
+          f"{accuracy})")
+    for row in short[:5]:
+        print(f"  not converged: {row['chirality']} {row['model']} "
+              + " ".join(f"{k}={row[k]:g}" for k in GAIT_FIELDS if row.get(k) is not None)
+              + f": {row['error']}", file=sys.stderr)
     for row in failed[:5]:
         print(f"  failed: {row['chirality']} {row['model']} "
               + " ".join(f"{k}={row[k]:g}" for k in GAIT_FIELDS if row.get(k) is not None)
               + f": {row['error']}", file=sys.stderr)
-    return 1 if failed else 0
+    return 1 if failed or short else 0
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
@@ -397,12 +409,16 @@ def build_parser() -> argparse.ArgumentParser:
     for name in GAIT_FIELDS:
         sim.add_argument(f"--{name}", type=float, metavar="VALUE",
                          help=f"simulation value of {name} (overrides the preset)")
-    sim.add_argument("--modes", type=int, help="Legendre modes (default: from the gait)")
+    sim.add_argument("--modes", type=int, help="Legendre modes, fixed (default: adaptive)")
+    sim.add_argument("--panels", type=int, help="quadrature panels, fixed (default: adaptive)")
+    sim.add_argument("--time-samples", type=int, metavar="N",
+                     help="solves per period, fixed (default: adaptive from 4)")
     sim.add_argument("--convergence", action="store_true",
-                     help="measure the accuracy: the change of U~ and eta when modes, "
-                          "quadrature and time samples are refined")
+                     help="also print every resolution tried and its error components")
     for p in (sim, sub.add_parser("table", help="all species, both chiralities")):
         p.add_argument("--model", choices=("sbt", "rft"), default="sbt")
+        p.add_argument("--tol", type=float, default=TOLERANCE,
+                       help=f"relative tolerance of U~ and eta (default {TOLERANCE:g})")
         p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     res = sub.add_parser("resistance", help="6x6 resistance matrix of a rigid helix")
     res.add_argument("--turns", type=float, required=True)
@@ -433,8 +449,8 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--chirality", default="same", help="same, opposite or both")
     swp.add_argument("--model", default="sbt", help="sbt, rft or sbt,rft")
     swp.add_argument("--out", default="sweep.csv", help="results file (resumable)")
-    swp.add_argument("--no-convergence", action="store_true",
-                     help="skip the coarser solve that estimates the error of each row")
+    swp.add_argument("--tol", type=float, default=TOLERANCE,
+                     help=f"relative tolerance of U~ and eta per row (default {TOLERANCE:g})")
     swp.add_argument("--retry-failed", action="store_true", help="recompute failed rows")
     fig = sub.add_parser("figures", help="the paper's figures (PNG) and their data (CSV)")
     fig.add_argument("--out", default="figures", help="directory")

@@ -130,11 +130,14 @@ def test_simulate_text_and_json_report_the_same_resolution_and_the_accuracy():
     res = record["resolution"]
     assert (f"{res['panels']} panels ({res['graded_panels']} after end grading) x 12 = "
             f"{res['nodes']} nodes") in text
-    assert record["error_estimate"] < 1e-3 and record["converged"] is True
-    assert "accuracy     converged" in text
+    assert record["error_estimate"] <= 1e-4 and record["converged"] is True
+    assert record["tolerance"] == 1e-4 and record["accuracy"]["levels"] == len(record["levels"])
+    assert f"error estimate {record['error_estimate']:.1e}" in text
+    assert "tolerance 0.0001: converged" in text
     assert record["units"]["eta"].startswith("fraction")
 
 
 def test_too_few_modes_are_refused_with_the_allowed_range():
     out = run("simulate", "--species", "culicoides_melleus", "--modes", "1")
-    assert out.returncode == 2 and "modes = 1 is out of range: allowed integer >= 2" in out.stderr
+    assert out.returncode == 2
+    assert "modes = 1 is out of range: allowed integer 2 <= modes" in out.stderr

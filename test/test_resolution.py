@@ -1,27 +1,95 @@
-"""The default resolution is converged for every species preset (docs/model.md §6)."""
+"""Certified accuracy (docs/model.md §3): every result carries an error estimate, the estimate
+bounds the true error, and the tolerance is met or the result says why not."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from superhelix_ros.model import Resolution, definiteness_limit, preset, species_names, swim
+from superhelix_ros.model import (
+    TOLERANCE,
+    Gait,
+    Resolution,
+    SuperhelixError,
+    preset,
+    species_names,
+    swim,
+)
+
+
+def _true_error(gait: Gait, result) -> float:
+    """Relative error (the larger of Ũ and η) against a much finer fixed solve."""
+    res = result.resolution
+    fine = swim(gait, resolution=Resolution(int(1.5 * res.modes) + 1,
+                                            int(1.8 * res.panels) + 1, res.order,
+                                            2 * res.time_samples))
+    return max(abs(result.U_tilde / fine.U_tilde - 1), abs(result.eta / fine.eta - 1))
+
+
+def _honest(err: float, estimate: float) -> bool:
+    """The true error is within 3× the estimate, or both are far below the tolerance."""
+    return err <= 3.0 * estimate or (err <= TOLERANCE / 4 and estimate <= TOLERANCE)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", species_names())
 @pytest.mark.parametrize("chi", [1, -1])
-def test_default_resolution_is_converged_to_a_tenth_of_a_percent(name, chi):
+def test_every_preset_is_certified_and_its_estimate_bounds_the_error(name, chi):
     gait = preset(name, chi)
-    base = swim(gait)
-    res = base.resolution
-    modes = min(int(res.modes * 1.3) + 1, definiteness_limit(base.eps))
-    finer = Resolution(modes, int(res.panels * 1.3) + 1, res.order, res.time_samples + 2)
-    fine = swim(gait, resolution=finer)
-    assert abs(base.U_tilde / fine.U_tilde - 1) < 1e-3
-    assert abs(base.eta / fine.eta - 1) < 1e-3
+    result = swim(gait)
+    acc = result.accuracy
+    assert acc.converged and acc.estimate <= TOLERANCE
+    err = _true_error(gait, result)
+    assert err <= TOLERANCE and _honest(err, acc.estimate)
+
+
+def _random_gaits(seed: int = 11, count: int = 30) -> list[tuple[str, dict]]:
+    """Seeded draws over R 0.5–10, K 0.1–0.6, r 0.02–0.6, N 1–4, a 0.1–0.4, alternating
+    chirality (draws the gait refuses, ε > 0.05, are skipped)."""
+    rng = np.random.default_rng(seed)
+    out: list[tuple[str, dict]] = []
+    while len(out) < count:
+        fields = dict(R=rng.uniform(0.5, 10), K=rng.uniform(0.1, 0.6), r=rng.uniform(0.02, 0.6),
+                      N=float(rng.integers(1, 5)), a=rng.uniform(0.1, 0.4), c=0.0)
+        chi = ("same", "opposite")[len(out) % 2]
+        try:
+            Gait.from_fields(chi, **fields)
+        except SuperhelixError:
+            continue
+        out.append((chi, fields))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", range(30))
+def test_random_gaits_meet_the_tolerance_or_say_why_and_the_estimate_is_honest(index):
+    chi, fields = _random_gaits()[index]
+    gait = Gait.from_fields(chi, **fields)
+    result = swim(gait)
+    acc = result.accuracy
+    if not acc.converged:  # reported, with the reason (draw 10: drift beyond the limit)
+        assert acc.reason and "NOT CONVERGED" in acc.summary()
+        return
+    err = _true_error(gait, result)
+    assert err <= TOLERANCE and _honest(err, acc.estimate)
+
+
+def test_an_explicit_resolution_is_not_refined_but_still_estimated(culicoides_same):
+    coarse = swim(culicoides_same, resolution=Resolution(60, 13))
+    acc = coarse.accuracy
+    assert coarse.resolution == Resolution(60, 13) and not acc.adaptive
+    assert acc.estimate > TOLERANCE and not acc.converged and "fixed by the caller" in acc.reason
+
+
+def test_a_looser_tolerance_needs_no_more_modes_than_a_tighter_one(culicoides_same):
+    loose = swim(culicoides_same, tol=1e-2)
+    tight = swim(culicoides_same, tol=1e-5)
+    assert loose.accuracy.converged and tight.accuracy.converged
+    assert loose.resolution.modes <= tight.resolution.modes
+    assert tight.accuracy.estimate <= 1e-5
 
 
 def test_physics_core_imports_no_ros():

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from superhelix_ros.model import preset
+from superhelix_ros.model import TOLERANCE, preset
 from superhelix_ros.model.kinematics import quat_to_matrix
 from superhelix_ros.model.swimming import PERIOD
 from superhelix_ros.runtime import ConfigError, Simulation, defaults, prepare, validate
-from superhelix_ros.runtime.config import preset_fields
+from superhelix_ros.runtime.config import SolveRequest, preset_fields
 from superhelix_ros.runtime.parameters import CUSTOM, PARAMETERS
 
 
@@ -27,7 +27,8 @@ def test_default_parameters_are_the_culicoides_opposite_preset_with_si_scales():
     assert cfg.gait == gait
     assert not cfg.dimensionless
     assert cfg.scales.velocity == pytest.approx(80e-6)
-    assert cfg.resolution.time_samples == 4  # the core's default: a bag and simulate agree
+    # adaptive to the core's default tolerance: a bag and simulate agree
+    assert cfg.resolution == SolveRequest(None, None, None, TOLERANCE)
 
 
 @pytest.mark.parametrize("name, value, words", [
@@ -36,7 +37,7 @@ def test_default_parameters_are_the_culicoides_opposite_preset_with_si_scales():
     ("publish_rate", 0.5, ["publish_rate = 0.5", "1.0 <= publish_rate <= 1000.0"]),
     ("publish_rate", 500, ["publish_rate = 500 must be a float (write 500.0): allowed 1.0 <= "
                            "publish_rate <= 1000.0"]),
-    ("modes", 3.5, ["modes = 3.5 must be an integer", "0 <= modes <= 1000"]),
+    ("modes", 3.5, ["modes = 3.5 must be an integer", "0 <= modes <= 1500"]),
     ("species", 3, ["species = 3 must be a string", "culicoides_melleus"]),
     ("publish_clock", 1, ["publish_clock = 1 must be a bool", "true or false"]),
     ("species", "homo_sapiens", ["species = 'homo_sapiens'", "culicoides_melleus", CUSTOM]),
@@ -56,9 +57,18 @@ def test_cross_field_check_rejects_too_thick_filament_with_the_limit():
         validate(defaults() | {"species": CUSTOM, "N": 0.1, "R": 1.0, "K": 0.2, "a": 1.0})
 
 
-def test_modes_beyond_the_definiteness_limit_are_rejected_with_the_limit():
-    with pytest.raises(ConfigError, match=r"modes = 999 exceeds .* allowed modes <= \d+"):
-        validate(defaults() | {"modes": 999})
+def test_a_gait_needing_more_than_the_mode_bound_is_rejected_at_validation():
+    values = defaults() | {"species": CUSTOM, "R": 3.0, "K": 0.01, "r": 0.3, "N": 20.0,
+                           "a": 0.5}
+    with pytest.raises(ConfigError, match=r"needs about .* Legendre modes .* allowed at most "
+                                          r"1500 modes"):
+        validate(values)
+
+
+def test_tolerance_is_a_validated_parameter():
+    assert validate(defaults() | {"tolerance": 1e-3}).resolution.tolerance == 1e-3
+    with pytest.raises(ConfigError, match=r"tolerance = 0.5 .* 1e-08 <= tolerance <= 0.1"):
+        validate(defaults() | {"tolerance": 0.5})
 
 
 def test_time_scale_without_a_length_scale_is_rejected():

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from superhelix_ros.model import (
+    Gait,
     Resolution,
     ResolutionError,
     RftSolver,
@@ -16,6 +17,7 @@ from superhelix_ros.model import (
     StraightRod,
     definiteness_limit,
     helix_resistance,
+    swim,
 )
 from superhelix_ros.model.quadrature import Discretisation, legendre_table, log_eigenvalues
 
@@ -97,11 +99,33 @@ def test_definiteness_limit_is_where_the_tangential_eigenvalue_changes_sign():
         assert m == pytest.approx(0.34 / eps, rel=0.05)
 
 
-def test_modes_beyond_definiteness_limit_are_refused_with_the_limit_named(culicoides_same):
-    limit = definiteness_limit(culicoides_same.epsilon)
+def test_thick_filament_converges_beyond_the_definiteness_limit():
+    """ε ≈ 0.015: the limit is 23 modes, the certified solve goes beyond it and agrees with a
+    solve at twice its modes, panels and time samples (docs/model.md §3)."""
+    gait = Gait.from_fields("same", R=1.10, K=0.327, r=0.0737, N=1, a=0.307, c=0)
+    limit = definiteness_limit(gait.epsilon)
+    result = swim(gait)
+    res = result.resolution
+    assert res.modes > limit and result.accuracy.converged
+    fine = swim(gait, resolution=Resolution(2 * res.modes, 2 * res.panels,
+                                            time_samples=2 * res.time_samples))
+    assert result.U_tilde == pytest.approx(fine.U_tilde, rel=1e-4)
+    assert result.eta == pytest.approx(fine.eta, rel=1e-4)
+
+
+def test_a_gait_drifting_in_modes_beyond_the_limit_is_reported_unconverged():
+    """ε ≈ 0.0039 (limit 87 modes): beyond the limit this gait's Ũ drifts by ~1e-3 per 25 %
+    more modes while the truncations agree; the result says so instead of certifying it."""
+    gait = Gait.from_fields("same", R=7.12493, K=0.26966, r=0.0297888, N=2, a=0.398931, c=0)
+    acc = swim(gait).accuracy
+    assert not acc.converged and acc.modes > acc.tolerance
+    assert "definiteness limit" in acc.reason and "drifts" in acc.reason
+
+
+def test_a_quadrature_too_coarse_for_the_modes_is_refused_as_ill_conditioned(culicoides_same):
     with pytest.raises(ResolutionError) as err:
-        SbtSolver(culicoides_same.superhelix, Resolution(modes=limit + 1, panels=40))
-    assert f"modes = {limit + 1}" in str(err.value) and f"modes <= {limit}" in str(err.value)
+        SbtSolver(culicoides_same.superhelix, Resolution(modes=160, panels=8)).solve(0.0)
+    assert "ill-conditioned" in str(err.value) and "allowed >= 1e-11" in str(err.value)
 
 
 def test_spectral_convergence_in_modes_for_culicoides(culicoides_same):

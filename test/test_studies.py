@@ -52,10 +52,10 @@ def test_point_gait_uses_simulation_values_and_fixed_slenderness():
 
 def test_sweep_rows_match_direct_swims(tmp_path):
     rows = run_sweep(small_points()[:3], ResultStore(tmp_path / "a.csv"), "serial",
-                     convergence=False)
+                     tol=1e-2)
     for row in rows:
         gait = gait_of(row)
-        res = swim(gait, model=row["model"])
+        res = swim(gait, model=row["model"], tol=1e-2)
         assert row["U_tilde"] == pytest.approx(res.U_tilde, rel=1e-12)
         assert row["eta"] == pytest.approx(res.eta, rel=1e-12)
 
@@ -76,7 +76,7 @@ def test_same_rows_serially_with_the_local_pool_and_on_dask(tmp_path):
 
 
 SWEEP = ["sweep", "--grid", "R=1:4:7", "--grid", "r=0.2,0.4", "--set", "K=0.16", "--set",
-         "a=0.28", "--set", "N=3", "--no-convergence"]
+         "a=0.28", "--set", "N=3", "--tol", "1e-2"]
 
 
 def test_sigkill_mid_sweep_keeps_every_finished_row_and_the_rerun_completes_it(tmp_path):
@@ -110,14 +110,15 @@ def test_invalid_gait_point_is_a_failed_row_and_the_rest_complete(tmp_path, caps
     out = tmp_path / "bad.csv"
     code = cli.main(["sweep", "--grid", "a=0.28,5", "--grid", "R=1,2", "--set", "K=0.16",
                      "--set", "r=0.3", "--set", "N=3", "--out", str(out), "--workers", "1",
-                     "--no-convergence"])
-    assert code == 1  # a sweep with failed points says so in its exit status
+                     "--tol", "1e-2"])
+    assert code == 1  # a sweep with points short of the tolerance says so in its exit status
     rows = read_rows(out)[0]
-    failed = [r for r in rows if r["status"] == "error"]
-    assert len(rows) == 4 and len(failed) == 2
-    assert all(r["a"] == 5.0 and "definiteness" in r["error"] for r in failed)
+    short = [r for r in rows if r["status"] == "unconverged"]
+    assert len(rows) == 4 and len(short) == 2
+    assert all(r["a"] == 5.0 and "definiteness limit" in r["error"] and r["converged"] is False
+               for r in short)
     out_text, err_text = capsys.readouterr()
-    assert "2 failed" in out_text and err_text.count("failed: same sbt") == 2
+    assert "2 not converged" in out_text and err_text.count("not converged: same sbt") == 2
     assert [c for c in COLUMNS if c not in rows[0]] == []
 
 

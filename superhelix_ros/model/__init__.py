@@ -5,8 +5,9 @@ Superhelix kinematics (docs/model.md §2), Johnson's SBT by a Legendre Galerkin 
 result (:class:`RunRecord`).
 """
 
+from .accuracy import TOLERANCE, Accuracy
+from .certify import swim
 from .chirality import Chirality
-from .convergence import convergence_report
 from .errors import GaitError, ResolutionError, SpeciesError, SuperhelixError
 from .gait import GAIT_FIELDS, Gait
 from .geometry import RigidHelix, StraightRod, Superhelix
@@ -18,7 +19,7 @@ from .rft import RftSolver
 from .sbt import SbtSolver
 from .solvers import MODELS, make_solver
 from .species import SPECIES, gait_from, get_species, preset, species_names
-from .swimming import Swimmer, SwimmerState, SwimResult, integrate, swim
+from .swimming import Swimmer, SwimmerState, SwimResult, integrate
 from .units import Scales
 
 __all__ = [
@@ -26,6 +27,6 @@ __all__ = [
     "RftSolver", "MODELS", "Resolution", "default_resolution", "definiteness_limit", "swim",
     "make_solver", "integrate", "Swimmer", "SwimmerState", "SwimResult", "Pose", "preset",
     "gait_from", "species_names", "get_species", "SPECIES", "helix_resistance",
-    "convergence_report", "RunRecord", "Scales", "SuperhelixError", "GaitError",
+    "Accuracy", "TOLERANCE", "RunRecord", "Scales", "SuperhelixError", "GaitError",
     "ResolutionError", "SpeciesError",
 ]

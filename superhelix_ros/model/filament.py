@@ -14,13 +14,14 @@ torque about the origin exerted *on the fluid* by the rigid motion ξ = (U, Ω),
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from .geometry import Centreline, arc_length
 from .quadrature import Discretisation
-from .resolution import GRADING, Resolution, check_modes
+from .resolution import GRADING, Resolution
 from .slenderness import drag_coefficients, log_parameter
 
 __all__ = ["Snapshot", "Solution", "FilamentSolver", "rigid_modes"]
@@ -58,6 +59,12 @@ class Solution:
     f: np.ndarray
     L: float
     power: float
+    rcond: float = 1.0
+
+
+#: A force operator: velocity fields (Q, 3, k) → force densities (Q, 3, k), and the reciprocal
+#: condition number of the system behind it (1 for a local model).
+ForceOperator = tuple[Callable[[np.ndarray], np.ndarray], float]
 
 
 def rigid_modes(X: np.ndarray) -> np.ndarray:
@@ -90,15 +97,10 @@ class FilamentSolver(ABC):
         self.epsilon = curve.radius / self.length0
         self.c0 = log_parameter(self.epsilon)
         self.xi_par, self.xi_perp = drag_coefficients(self.c0)
-        self._check_resolution()
         lp = curve.param_length
         self.disc = Discretisation.build(
             lp, resolution.panels, resolution.order, GRADING * lp / max(resolution.modes, 4) ** 2
         )
-
-    def _check_resolution(self) -> None:
-        """SBT refuses modes beyond the definiteness limit; RFT has no modes to check."""
-        check_modes(self.resolution.modes, self.epsilon)
 
     def snapshot(self, t: float) -> Snapshot:
         """The centreline on the shared nodes at time t."""
@@ -109,11 +111,17 @@ class FilamentSolver(ABC):
         return Snapshot(t, d.nodes, X, Xdot, speed, dX / speed[:, None], s, L, d.weights * speed)
 
     @abstractmethod
-    def force_operator(self, snap: Snapshot):
-        """Return a callable mapping velocity fields (Q, 3, k) to force densities (Q, 3, k)."""
+    def force_operators(self, snap: Snapshot, modes: Sequence[int]) -> list[ForceOperator]:
+        """Force operators (with their reciprocal condition numbers) of the Galerkin system
+        truncated to each number of modes in ``modes`` (each <= the resolution's), all from one
+        assembly; a local model returns the same operator for each."""
 
-    def _rigid_response(self, snap: Snapshot):
-        force = self.force_operator(snap)
+    def force_operator(self, snap: Snapshot) -> Callable[[np.ndarray], np.ndarray]:
+        """The force operator at the solver's full resolution."""
+        return self.force_operators(snap, (self.resolution.modes,))[0][0]
+
+    def _rigid_response(self, snap: Snapshot, force=None):
+        force = self.force_operator(snap) if force is None else force
         modes = rigid_modes(snap.X)
         fields = np.concatenate([modes, snap.Xdot[:, :, None]], axis=2)
         forces = force(fields)
@@ -129,11 +137,22 @@ class FilamentSolver(ABC):
 
     def solve(self, t: float) -> Solution:
         """Free swimming at time t: U, Ω making the filament force- and torque-free."""
+        return self.solve_levels(t)[0]
+
+    def solve_levels(self, t: float, truncations: Sequence[int] = ()) -> list[Solution]:
+        """Free swimming at time t at the full resolution, then with the Galerkin system
+        truncated to each number of modes in ``truncations`` (same nodes, one assembly: the
+        truncated system is the leading block of the full one)."""
         snap = self.snapshot(t)
-        modes, forces, proj = self._rigid_response(snap)
+        ops = self.force_operators(snap, (self.resolution.modes, *truncations))
+        return [self._free(snap, force, rcond) for force, rcond in ops]
+
+    def _free(self, snap: Snapshot, force, rcond: float) -> Solution:
+        modes, forces, proj = self._rigid_response(snap, force)
         resist = -proj[:, :6]
         xi = np.linalg.solve(resist, proj[:, 6])
         f = forces[:, :, 6] + forces[:, :, :6] @ xi
         v = snap.Xdot + modes @ xi
         power = -float(np.einsum("q,qa,qa->", snap.w, v, f))
-        return Solution(t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L, power)
+        return Solution(snap.t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L,
+                        power, rcond)

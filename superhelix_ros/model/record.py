@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from .accuracy import TOLERANCE
 from .gait import GAIT_FIELDS
 from .swimming import SwimResult
 from .units import Scales
@@ -28,16 +29,13 @@ UNITS = {
     "velocities": "c_m (minor wave speed); SI in *_si fields, m/s",
     "eta": "fraction (not %)",
     "wall_time": "s",
-    "error_estimate": "relative change of U_tilde and eta on refinement",
+    "error_estimate": "relative (the larger of U_tilde and eta), docs/model.md §3",
 }
-
-#: Default relative tolerance of a converged result (``converged`` is ``error_estimate <=``).
-TOLERANCE = 1e-3
 
 #: Flat columns of :meth:`RunRecord.as_row` (the sweep CSV, after its key).
 ROW_FIELDS = ("species", "chirality", "model", *GAIT_FIELDS, "eps", "modes", "panels",
               "time_samples", "U_x", "U_y", "U_z", "U_tilde", "Ub_x", "Ub_y", "Ub_z", "Uz_mean",
-              "eta", "wall_time", "error_estimate")
+              "eta", "wall_time", "error_estimate", "converged", "tolerance")
 
 
 def _floats(v: Any) -> list[float]:
@@ -66,13 +64,14 @@ class RunRecord:
     wall_time: float = 0.0
     error_estimate: float | None = None
     scales: dict[str, float] | None = field(default=None)
+    accuracy: dict[str, Any] | None = field(default=None)
 
     @classmethod
     def from_result(cls, result: SwimResult, *, species: str | None = None,
-                    error_estimate: float | None = None, scales: Scales | None = None
-                    ) -> RunRecord:
+                    scales: Scales | None = None) -> RunRecord:
         """The record of a :class:`SwimResult`; the gait's own scales unless given."""
         g = result.gait
+        acc = result.accuracy
         if scales is None and g.has_scales:
             scales = Scales.from_wave(g.k_m, g.c_m)
         solver = result.solver
@@ -86,9 +85,10 @@ class RunRecord:
             U_mean=_floats(result.U_mean), U_tilde=float(result.U_tilde),
             Uz_mean=float(result.Uz_mean), Ub_mean=_floats(result.Ub_mean),
             eta=float(result.eta), wall_time=float(result.wall_time),
-            error_estimate=None if error_estimate is None else float(error_estimate),
+            error_estimate=None if acc is None else acc.estimate,
             scales=None if scales is None else {"length_m": scales.length,
-                                                "time_s": scales.time})
+                                                "time_s": scales.time},
+            accuracy=None if acc is None else acc.as_dict())
 
     # ------------------------------------------------------------------ derived
     @property
@@ -97,11 +97,18 @@ class RunRecord:
         return "with" if self.Uz_mean > 0 else "against"
 
     @property
+    def tolerance(self) -> float:
+        """The tolerance the result was certified to (the default for an older record)."""
+        return float((self.accuracy or {}).get("tolerance", TOLERANCE))
+
+    @property
     def converged(self) -> bool | None:
-        """True when the error estimate is at most :data:`TOLERANCE` (None if not estimated)."""
+        """Whether the result met its tolerance (None if not estimated)."""
+        if self.accuracy and "converged" in self.accuracy:
+            return bool(self.accuracy["converged"])
         if self.error_estimate is None:
             return None
-        return bool(self.error_estimate <= TOLERANCE)
+        return bool(self.error_estimate <= self.tolerance)
 
     @property
     def U_mean_si(self) -> list[float] | None:
@@ -116,7 +123,8 @@ class RunRecord:
         """The JSON object of ``superhelix simulate --json`` (fields, derived values, units)."""
         out = asdict(self)
         out.update(modes=self.resolution.get("modes"), direction=self.direction,
-                   converged=self.converged, U_mean_si=self.U_mean_si, units=UNITS)
+                   converged=self.converged, tolerance=self.tolerance,
+                   U_mean_si=self.U_mean_si, units=UNITS)
         return out
 
     def as_row(self) -> dict[str, Any]:
@@ -129,7 +137,8 @@ class RunRecord:
         row.update(zip(("U_x", "U_y", "U_z"), self.U_mean, strict=True))
         row.update(zip(("Ub_x", "Ub_y", "Ub_z"), self.Ub_mean, strict=True))
         row.update(U_tilde=self.U_tilde, Uz_mean=self.Uz_mean, eta=self.eta,
-                   wall_time=self.wall_time, error_estimate=self.error_estimate)
+                   wall_time=self.wall_time, error_estimate=self.error_estimate,
+                   converged=self.converged, tolerance=self.tolerance)
         return row
 
     def as_metadata(self, **extra: Any) -> dict[str, str]:

@@ -26,6 +26,6 @@ def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, *, model:
         if not math.isfinite(value) or not ok:
             raise GaitError(f"{name} = {value:g} is out of range: allowed {allowed}")
     curve = RigidHelix(turns, math.radians(pitch_angle_deg), 2.0 * eps)
-    resolution = default_resolution(turns, eps, modes=modes)
+    resolution = default_resolution(turns, modes=modes)
     solver = make_solver(curve, model=model, resolution=resolution)
     return solver.resistance(0.0), resolution

@@ -1,9 +1,12 @@
 """Resolution of the Galerkin method: Legendre modes, quadrature panels, time samples.
 
-The minor waves set the resolution (docs/model.md §3): the default is proportional to the number of
-minor waves on the body, ``L'/2π``, with modes capped by the definiteness limit of the SBT
-operator (on a straight rod the tangential eigenvalue of mode n is ``2(c0 - L_n)``, which turns
-negative near ``n ≈ 0.34/ε``).
+The minor waves set the first guess (docs/model.md §3): modes proportional to the number of minor
+waves on the body, ``L'/2π``; :mod:`.certify` refines from there until the result is certified.
+
+The definiteness limit (on a straight rod the tangential eigenvalue of mode n is
+``2(c0 - L_n)``, which turns negative near ``n ≈ 0.34/ε``) is *not* a cap: beyond it the
+Galerkin solutions stay converged (docs/model.md §3, "Beyond the definiteness limit"); what is
+refused is a system too ill-conditioned to carry the tolerance (:data:`RCOND_MIN`).
 """
 
 from __future__ import annotations
@@ -15,11 +18,11 @@ from .errors import ResolutionError
 from .quadrature import log_eigenvalues
 from .slenderness import log_parameter
 
-__all__ = ["Resolution", "definiteness_limit", "check_modes", "default_resolution"]
+__all__ = ["Resolution", "definiteness_limit", "default_resolution", "panels_for"]
 
-#: Default modes ``M = MODES_BASE + MODES_PER_WAVE · w · (1 + STEEPNESS_GAIN · β)`` for w minor
-#: waves and binormal steepness ``β = r R² K`` (calibrated so that every species preset is
-#: converged to better than 1e-3 in Ũ and η; see README "Resolution").
+#: First-guess modes ``M = MODES_BASE + MODES_PER_WAVE · w · (1 + STEEPNESS_GAIN · β)`` for w
+#: minor waves and binormal steepness ``β = r R² K`` (every species preset is within 1e-3 of its
+#: converged Ũ and η there; the adaptive scheme refines to the tolerance).
 MODES_BASE = 25
 MODES_PER_WAVE = 4.5
 STEEPNESS_GAIN = 0.08
@@ -36,9 +39,14 @@ TIME_SAMPLES = 4
 #: The definiteness limit is searched up to this many modes (ε below about 1e-270): far more
 #: than any resolution that fits in memory, so a larger limit changes nothing.
 MAX_LIMIT = 1 << 20
-#: A default resolution capped by the definiteness limit below this fraction of the modes the
-#: gait needs is refused as unresolvable.
-MIN_CAPPED_FRACTION = 0.6
+#: A Galerkin system whose reciprocal condition number (1-norm, LAPACK ``gecon``) is below this
+#: cannot carry a relative tolerance of 1e-4 in double precision: the solve is refused.
+RCOND_MIN = 1e-11
+#: Largest number of modes any resolution may have: the kernel blocks of one solve then stay
+#: under about 0.5 GB (7·Q·M doubles with Q ≈ 2M nodes, plus the 3M × 3M matrix).
+MAX_MODES = 1500
+#: Largest number of quadrature nodes.
+MAX_NODES = 6000
 
 
 @dataclass(frozen=True)
@@ -52,11 +60,15 @@ class Resolution:
     time_samples: int = TIME_SAMPLES
 
     def __post_init__(self) -> None:
-        for name, low in (("modes", 2), ("panels", 1), ("order", 2), ("time_samples", 1)):
+        limits = (("modes", 2, MAX_MODES), ("panels", 1, MAX_NODES // PANEL_ORDER),
+                  ("order", 2, 64), ("time_samples", 1, 256))
+        for name, low, high in limits:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            if (isinstance(value, bool) or not isinstance(value, int) or value < low
+                    or value > high):
                 raise ResolutionError(
-                    f"{name} = {value!r} is out of range: allowed integer >= {low}")
+                    f"{name} = {value!r} is out of range: allowed integer {low} <= {name} <= "
+                    f"{high} (a bound on the memory and time of one solve)")
 
     def refined(self, modes: float = 1.0, panels: float = 1.0, time: int = 0) -> Resolution:
         """A finer resolution (factors on modes and panels, extra time samples)."""
@@ -85,38 +97,29 @@ def definiteness_limit(epsilon: float) -> int:
     return int((ln < c0).sum())
 
 
-def check_modes(modes: int, epsilon: float) -> None:
-    """Refuse (ResolutionError) an SBT resolution with more modes than the definiteness limit."""
-    limit = definiteness_limit(epsilon)
-    if modes > limit:
-        raise ResolutionError(
-            f"modes = {modes} exceeds the definiteness limit of the SBT operator at "
-            f"eps = {epsilon:.3g}: allowed modes <= {limit} (tangential eigenvalue "
-            f"2(c0 - L_n) changes sign at n = {limit})"
-        )
+def panels_for(modes: int, minor_waves: float) -> int:
+    """Equal panels before grading for M modes: at least ``PANELS_PER_WAVE`` per minor wave and
+    ``NODES_PER_MODE`` nodes per mode (and :data:`MIN_PANELS`)."""
+    return max(MIN_PANELS, int(math.ceil(PANELS_PER_WAVE * minor_waves)),
+               int(math.ceil(NODES_PER_MODE * modes / PANEL_ORDER)))
 
 
-def default_resolution(minor_waves: float, epsilon: float, steepness: float = 0.0,
-                       modes: int | None = None, panels: int | None = None,
-                       time_samples: int | None = None) -> Resolution:
-    """Default resolution from the number of minor waves w and the steepness β = r R² K
-    (overrides win). The modes are capped at the definiteness limit; a gait needing far more
-    (see MIN_CAPPED_FRACTION) raises ResolutionError: the method cannot resolve it.
-    """
-    limit = definiteness_limit(epsilon)
+def default_resolution(minor_waves: float, steepness: float = 0.0, modes: int | None = None,
+                       panels: int | None = None, time_samples: int | None = None
+                       ) -> Resolution:
+    """First-guess resolution from the number of minor waves w and the steepness β = r R² K
+    (overrides win): ``M = MODES_BASE + MODES_PER_WAVE · w · (1 + STEEPNESS_GAIN · β)``,
+    panels from :func:`panels_for`, :data:`TIME_SAMPLES` per period. A gait whose first guess
+    exceeds :data:`MAX_MODES` raises ResolutionError naming the bound."""
     if modes is None:
-        need = int(math.ceil(MODES_BASE + MODES_PER_WAVE * minor_waves
-                             * (1.0 + STEEPNESS_GAIN * steepness)))
-        if need * MIN_CAPPED_FRACTION > limit:
+        need = MODES_BASE + MODES_PER_WAVE * minor_waves * (1.0 + STEEPNESS_GAIN * steepness)
+        if not need <= MAX_MODES:
             raise ResolutionError(
-                f"this gait needs about {need} Legendre modes ({minor_waves:.1f} minor waves) but "
-                f"the SBT operator loses definiteness beyond {limit} modes at eps = {epsilon:.3g}:"
-                f" allowed at most {limit / MIN_CAPPED_FRACTION:.0f} needed modes (fewer minor "
-                f"waves or a thinner filament), or pass modes <= {limit} explicitly"
-            )
-        modes = min(need, limit)
+                f"this gait needs about {need:.3g} Legendre modes ({minor_waves:.4g} minor "
+                f"waves): allowed at most {MAX_MODES} modes (fewer minor waves: smaller N, "
+                "or a smaller R or K)")
+        modes = int(math.ceil(need))
     if panels is None:
-        panels = max(MIN_PANELS, int(math.ceil(PANELS_PER_WAVE * minor_waves)),
-                     int(math.ceil(NODES_PER_MODE * modes / PANEL_ORDER)))
+        panels = min(panels_for(modes, minor_waves), MAX_NODES // PANEL_ORDER)
     return Resolution(modes=modes, panels=panels,
                       time_samples=TIME_SAMPLES if time_samples is None else time_samples)

@@ -3,9 +3,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from .filament import FilamentSolver, Snapshot
+from .filament import FilamentSolver, ForceOperator, Snapshot
 
 __all__ = ["RftSolver"]
 
@@ -15,11 +17,9 @@ class RftSolver(FilamentSolver):
 
     model = "rft"
 
-    def _check_resolution(self) -> None:
-        """RFT has no Legendre modes: no definiteness limit."""
-
-    def force_operator(self, snap: Snapshot):
-        """``v ↦ -[ξ∥ t̂t̂ + ξ⊥ (I - t̂t̂)] v`` node by node."""
+    def force_operators(self, snap: Snapshot, modes: Sequence[int]) -> list[ForceOperator]:
+        """``v ↦ -[ξ∥ t̂t̂ + ξ⊥ (I - t̂t̂)] v`` node by node (no modes: the same operator for
+        every entry of ``modes``)."""
         t = snap.tangent
         par, perp = self.xi_par, self.xi_perp
 
@@ -27,4 +27,4 @@ class RftSolver(FilamentSolver):
             tv = np.einsum("qa,qak->qk", t, v)
             return -(perp * v + (par - perp) * t[:, :, None] * tv[:, None, :])
 
-        return force
+        return [(force, 1.0)] * len(modes)

@@ -9,12 +9,15 @@ over every panel but the node's own, and on split Gauss rules over its own panel
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import lapack, lu_factor, lu_solve
 
-from .filament import FilamentSolver, Snapshot
+from .errors import ResolutionError
+from .filament import FilamentSolver, ForceOperator, Snapshot
 from .quadrature import legendre_table, log_eigenvalues
+from .resolution import RCOND_MIN
 
 __all__ = ["SbtSolver"]
 
@@ -110,17 +113,32 @@ class SbtSolver(FilamentSolver):
         Pp = P.reshape(-1, d.order, M)[d.panel[rows]]
         return W @ Pp
 
-    def force_operator(self, snap: Snapshot):
-        """``v ↦ f``: project v on the test functions, solve the Galerkin system, evaluate f."""
-        A, P = self.galerkin_matrix(snap)
-        lu = lu_factor(A)
+    def force_operators(self, snap: Snapshot, modes: Sequence[int]) -> list[ForceOperator]:
+        """``v ↦ f``: project v on the first m test functions, solve the leading 3m × 3m block
+        of the Galerkin system, evaluate f, for each m in ``modes``. Raises ResolutionError
+        when a system's reciprocal condition number is below :data:`RCOND_MIN`."""
+        full, P = self.galerkin_matrix(snap)
         M = self.resolution.modes
-        Pw = P * snap.w[:, None]
+        blocks = full.reshape(M, 3, M, 3)
+        return [self._operator(blocks[:m, :, :m].reshape(3 * m, 3 * m), P[:, :m], snap.w)
+                for m in modes]
+
+    def _operator(self, A: np.ndarray, P: np.ndarray, w: np.ndarray) -> ForceOperator:
+        m = P.shape[1]
+        lu = lu_factor(A)
+        rcond = float(lapack.dgecon(lu[0], np.abs(A).sum(axis=0).max(), norm="1")[0])
+        if not rcond >= RCOND_MIN:
+            raise ResolutionError(
+                f"the Galerkin system with {m} modes is ill-conditioned at eps = "
+                f"{self.epsilon:.3g} (reciprocal condition number {rcond:.1e}, allowed >= "
+                f"{RCOND_MIN:g}): more panels (a quadrature too coarse for the modes) or "
+                "fewer modes")
+        Pw = P * w[:, None]
 
         def force(v: np.ndarray) -> np.ndarray:
             k = v.shape[2]
-            rhs = (Pw.T @ v.reshape(-1, 3 * k)).reshape(3 * M, k)
+            rhs = (Pw.T @ v.reshape(-1, 3 * k)).reshape(3 * m, k)
             coef = -8.0 * math.pi * lu_solve(lu, rhs)
-            return (P @ coef.reshape(M, 3 * k)).reshape(-1, 3, k)
+            return (P @ coef.reshape(m, 3 * k)).reshape(-1, 3, k)
 
-        return force
+        return force, rcond

@@ -38,8 +38,7 @@ def make_solver(gait: Gait | Centreline, *, model: str = "sbt",
     cls = solver_class(model)
     if isinstance(gait, Gait):
         if resolution is None:
-            resolution = default_resolution(gait.minor_waves, gait.epsilon, gait.steepness,
-                                            modes=modes)
+            resolution = default_resolution(gait.minor_waves, gait.steepness, modes=modes)
         return cls(gait.replace(c=0.0).superhelix, resolution)
     if resolution is None:
         raise SuperhelixError("a centreline other than a gait needs an explicit resolution")

@@ -15,24 +15,25 @@ solves the c ≠ 0 problem directly at every stage (used to verify that reductio
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .filament import FilamentSolver
+from .accuracy import Accuracy
+from .filament import FilamentSolver, Solution
 from .gait import Gait
 from .kinematics import Pose, magnus_step, rotation_z, screw_mean_velocity
 from .resolution import Resolution
-from .solvers import make_solver
 
 __all__ = [
     "TrigInterpolant",
     "BodySignals",
     "SwimResult",
+    "PeriodMeans",
+    "period_means",
+    "signals_of",
     "sample_period",
-    "swim",
     "integrate",
     "SwimmerState",
     "Swimmer",
@@ -90,18 +91,22 @@ class BodySignals:
         return TrigInterpolant(np.concatenate([self.U, self.Omega], axis=1))
 
 
+def signals_of(sols: list[Solution]) -> BodySignals:
+    """The signals of solutions at the equispaced times ``t_k = 2πk/n`` (in that order)."""
+    return BodySignals(np.array([s.t for s in sols]), np.array([s.U for s in sols]),
+                       np.array([s.Omega for s in sols]), np.array([s.power for s in sols]),
+                       np.array([s.L for s in sols]), np.array([s.f for s in sols]))
+
+
 def sample_period(solver: FilamentSolver, samples: int,
                   progress: Callable[[], None] | None = None) -> BodySignals:
     """Solve at ``t_k = 2πk/samples`` (the solver's shape must be 2π-periodic, c = 0)."""
-    ts = PERIOD * np.arange(samples) / samples
     sols = []
-    for t in ts:
+    for t in PERIOD * np.arange(samples) / samples:
         sols.append(solver.solve(float(t)))
         if progress is not None:
             progress()
-    return BodySignals(ts, np.array([s.U for s in sols]), np.array([s.Omega for s in sols]),
-                       np.array([s.power for s in sols]), np.array([s.L for s in sols]),
-                       np.array([s.f for s in sols]))
+    return signals_of(sols)
 
 
 def period_screw(twist: Callable[[float], np.ndarray], steps: int = LAB_STEPS) -> Pose:
@@ -114,11 +119,36 @@ def period_screw(twist: Callable[[float], np.ndarray], steps: int = LAB_STEPS) -
 
 
 @dataclass(frozen=True)
+class PeriodMeans:
+    """Period averages of sampled signals: ``U_mean`` the long-time mean lab velocity,
+    ``U_tilde = |U_mean|``, ``power`` ⟨P⟩, ``eta = ξ∥ L Ũ² / ⟨P⟩`` and the period screw."""
+
+    U_mean: np.ndarray
+    U_tilde: float
+    power: float
+    eta: float
+    screw: Pose
+
+
+def period_means(signals: BodySignals, xi_par: float, length0: float) -> PeriodMeans:
+    """Integrate the lab screw ``g_T`` of the interpolated twist with Magnus steps, take its
+    exact long-time mean velocity and ``η = ξ∥ L Ũ² / ⟨P⟩`` (docs/model.md §4). A gait that
+    does no work (a rigidly rotating regular helix) does not swim: η = 0."""
+    screw = period_screw(signals.twist)
+    U_mean = screw_mean_velocity(screw.rotation, screw.x, PERIOD)
+    U_tilde = float(np.linalg.norm(U_mean))
+    P = float(np.mean(signals.power))
+    eta = xi_par * length0 * U_tilde**2 / P if P > 0 else 0.0
+    return PeriodMeans(U_mean, U_tilde, P, eta, screw)
+
+
+@dataclass(frozen=True)
 class SwimResult:
     """Averages of one gait (docs/model.md §4): ``U_mean`` long-time mean lab velocity,
     ``U_tilde = |U_mean|``, ``Uz_mean`` its z component (lab), ``Ub_mean`` body-frame mean of U,
-    ``eta`` efficiency ``ξ∥ L Ũ² / ⟨P⟩`` (a fraction), with the run's L, ε, c0, resolution;
-    ``solver`` is the c = 0 solver whose nodes the sampled force densities live on."""
+    ``eta`` efficiency ``ξ∥ L Ũ² / ⟨P⟩`` (a fraction), with the run's L, ε, c0, resolution
+    and its :class:`~.accuracy.Accuracy`; ``solver`` is the c = 0 solver whose nodes the
+    sampled force densities live on."""
 
     gait: Gait
     model: str
@@ -134,6 +164,7 @@ class SwimResult:
     resolution: Resolution
     signals: BodySignals
     screw: Pose
+    accuracy: Accuracy | None = None
     wall_time: float = field(default=0.0)
     solver: FilamentSolver | None = field(default=None, repr=False, compare=False)
 
@@ -160,27 +191,6 @@ def body_mean_velocity(gait: Gait, signals: BodySignals) -> np.ndarray:
         mean[0] = 0.5 * (a[0] + b[1]) if k > 0 else 0.5 * (a[0] - b[1])
         mean[1] = 0.5 * (a[1] - b[0]) if k > 0 else 0.5 * (a[1] + b[0])
     return mean
-
-
-def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None,
-         modes: int | None = None, progress: Callable[[], None] | None = None) -> SwimResult:
-    """Mean swimming of a gait (docs/model.md §4): sample the c = 0 period, integrate the lab
-    screw ``g_T`` with Magnus steps, take its exact long-time mean velocity and
-    ``η = ξ∥ L Ũ² / ⟨P⟩``."""
-    start = time.perf_counter()
-    solver = make_solver(gait, model=model, resolution=resolution, modes=modes)
-    res = solver.resolution
-    signals = sample_period(solver, res.time_samples, progress)
-    screw = period_screw(signals.twist)
-    U_mean = screw_mean_velocity(screw.rotation, screw.x, PERIOD)
-    U_tilde = float(np.linalg.norm(U_mean))
-    P = float(np.mean(signals.power))
-    # a gait that does no work (e.g. a rigidly rotating regular helix) does not swim: η = 0
-    eta = solver.xi_par * solver.length0 * U_tilde**2 / P if P > 0 else 0.0
-    return SwimResult(gait, model, U_mean, U_tilde, float(U_mean[2]),
-                      body_mean_velocity(gait, signals), eta, P, solver.length0,
-                      solver.epsilon, solver.c0, res, signals, screw,
-                      time.perf_counter() - start, solver)
 
 
 def integrate(solver: FilamentSolver, t_end: float, steps: int,

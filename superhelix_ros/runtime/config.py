@@ -16,7 +16,7 @@ from typing import Any
 
 from ..model.errors import SuperhelixError
 from ..model.gait import GAIT_FIELDS, Gait
-from ..model.resolution import Resolution, check_modes, default_resolution
+from ..model.resolution import default_resolution
 from ..model.species import gait_from, preset
 from ..model.units import Scales
 from .parameters import CUSTOM, PARAMETERS, ConfigError
@@ -62,13 +62,35 @@ class RunSettings:
 
 
 @dataclass(frozen=True)
+class SolveRequest:
+    """What the period solve is asked for: fixed ``modes``, ``panels``, ``time_samples``
+    (None: adaptive, docs/model.md §3) and the relative ``tolerance`` of Ũ and η."""
+
+    modes: int | None
+    panels: int | None
+    time_samples: int | None
+    tolerance: float
+
+    def swim_options(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`~..model.certify.swim`."""
+        return {"modes": self.modes, "panels": self.panels,
+                "time_samples": self.time_samples, "tol": self.tolerance}
+
+    def describe(self) -> str:
+        """``adaptive to 1e-04`` or the fixed parts."""
+        fixed = [f"{k} {v}" for k, v in (("M", self.modes), ("panels", self.panels),
+                                         ("time samples", self.time_samples)) if v]
+        return (", ".join(fixed) + ", " if fixed else "") + f"tolerance {self.tolerance:g}"
+
+
+@dataclass(frozen=True)
 class SwimmerConfig:
-    """A validated parameter set: gait, model, resolution, physical scales and run settings.
+    """A validated parameter set: gait, model, solve request, physical scales and run settings.
     ``dimensionless`` is True when no physical scales are known (then ``scales`` is 1, 1)."""
 
     gait: Gait
     model: str
-    resolution: Resolution
+    resolution: SolveRequest
     scales: Scales
     dimensionless: bool
     run: RunSettings
@@ -80,9 +102,9 @@ class SwimmerConfig:
         return (self.gait, self.model, self.resolution)
 
     def describe(self) -> str:
-        """``species chirality model, M = modes`` (for logs and /diagnostics)."""
+        """``species chirality model, tolerance …`` (for logs and /diagnostics)."""
         return (f"{self.values['species']} {self.values['chirality']} {self.model}, "
-                f"M = {self.resolution.modes}")
+                f"{self.resolution.describe()}")
 
     @property
     def species(self) -> str | None:
@@ -130,10 +152,11 @@ def validate(values: Mapping[str, Any]) -> SwimmerConfig:
     return SwimmerConfig(gait, vals["model"], resolution, scales, dimensionless, run, vals)
 
 
-def _resolution(vals: Mapping[str, Any], gait: Gait) -> Resolution:
-    modes = vals["modes"] or None
-    if modes is not None and vals["model"] == "sbt":
-        check_modes(modes, gait.epsilon)
-    res = default_resolution(gait.minor_waves, gait.epsilon, gait.steepness, modes=modes,
-                             panels=vals["panels"] or None, time_samples=vals["time_samples"])
-    return res
+def _resolution(vals: Mapping[str, Any], gait: Gait) -> SolveRequest:
+    """The solve request; the first-guess resolution is built once here so that a gait beyond
+    the bounds of docs/model.md §3 is refused at validation, not in the worker."""
+    request = SolveRequest(vals["modes"] or None, vals["panels"] or None,
+                           vals["time_samples"] or None, vals["tolerance"])
+    default_resolution(gait.minor_waves, gait.steepness, modes=request.modes,
+                       panels=request.panels, time_samples=request.time_samples)
+    return request

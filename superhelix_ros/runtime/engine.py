@@ -11,13 +11,15 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.certify import swim
 from ..model.kinematics import Pose, quat_to_matrix
 from ..model.record import RunRecord
-from ..model.swimming import PERIOD, Swimmer, SwimmerState, SwimResult, TrigInterpolant, swim
+from ..model.swimming import PERIOD, Swimmer, SwimmerState, SwimResult, TrigInterpolant
 from ..model.units import Scales
 from .config import SwimmerConfig
 
@@ -97,10 +99,13 @@ class PreparedGait:
                 self.scales.to_si_force_density(f, viscosity))
 
 
-def prepare(config: SwimmerConfig) -> PreparedGait:
-    """Solve the gait's period (the expensive part: ``time_samples`` solves) and wrap it."""
+def prepare(config: SwimmerConfig, progress: Callable[[str], None] | None = None
+            ) -> PreparedGait:
+    """Solve the gait's period, certified to the requested tolerance (the expensive part) and
+    wrap it; ``progress`` is called with a note after every solve (docs/model.md §3)."""
     start = time.perf_counter()
-    result = swim(config.gait, model=config.model, resolution=config.resolution)
+    result = swim(config.gait, model=config.model, progress=progress,
+                  **config.resolution.swim_options())
     prepared = PreparedGait(config, result)
     prepared.prepare_time = time.perf_counter() - start
     return prepared

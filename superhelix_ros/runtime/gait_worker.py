@@ -1,5 +1,6 @@
 """Gait changes off the publishing path: a period solve on a worker thread, the newest
-request wins (an older result is dropped; a request not yet started is never solved)."""
+request wins (an older result is dropped, a request not yet started is never solved, and a
+solve in progress stops at its next time sample once a newer request arrives)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,10 @@ from .engine import PreparedGait, prepare
 __all__ = ["GaitChange", "GaitWorker"]
 
 
+class _Superseded(Exception):
+    """Raised inside a solve whose request is no longer the newest."""
+
+
 @dataclass(frozen=True)
 class GaitChange:
     """The outcome of one request: the prepared gait (None on failure), the error text, and
@@ -32,10 +37,12 @@ class GaitWorker:
     """``request(config)`` starts (or queues behind the running solve) a preparation;
     ``take()`` returns the newest finished change once; ``cancel()`` drops what is pending."""
 
-    def __init__(self, prepare_gait: Callable[[SwimmerConfig], PreparedGait] = prepare,
-                 now: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, prepare_gait: Callable[..., PreparedGait] = prepare,
+                 now: Callable[[], float] = time.monotonic,
+                 note: Callable[[SwimmerConfig, str], None] | None = None) -> None:
         self._prepare = prepare_gait
         self._now = now
+        self._note = note
         self._lock = threading.Lock()
         self._solving = threading.Lock()
         self._generation = 0
@@ -73,8 +80,16 @@ class GaitWorker:
         with self._solving:  # one solve at a time: both cores stay with the real-time loop
             if not self._current(generation):
                 return  # superseded before it started
+            def progress(text: str) -> None:
+                if not self._current(generation):
+                    raise _Superseded
+                if self._note is not None:
+                    self._note(config, text)
+
             try:
-                prepared, error = self._prepare(config), ""
+                prepared, error = self._prepare(config, progress), ""
+            except _Superseded:
+                return
             except (SuperhelixError, ArithmeticError, MemoryError, np.linalg.LinAlgError) as err:
                 prepared, error = None, f"{type(err).__name__}: {err}"
             change = GaitChange(config, prepared, error, self._now() - requested)

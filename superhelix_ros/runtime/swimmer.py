@@ -43,26 +43,31 @@ class Frame:
     reset: bool = False
 
 
+#: Seconds between two progress lines of one period solve.
+NOTE_INTERVAL = 1.0
+
+
 class SwimmerRuntime:
     """See the module docstring. ``log(level, text)`` receives what a user should read."""
 
     def __init__(self, config: SwimmerConfig, *, now: Callable[[], float] = time.monotonic,
                  log: Callable[[str, str], None] | None = None,
-                 prepare_gait: Callable[[SwimmerConfig], PreparedGait] = prepare) -> None:
+                 prepare_gait: Callable[..., PreparedGait] = prepare) -> None:
         self.lock = threading.RLock()
         self._log = log or (lambda level, text: None)
+        self._noted = (None, 0.0)
         self.config = config
         if config.dimensionless:
             self._log("warning", f"species = {config.values['species']!r} has no physical "
                                  "scales: running dimensionless (set length_scale and "
                                  "time_scale, in m and s, for SI output)")
         self._log("info", f"preparing {config.describe()}")
-        self.prepared = prepare_gait(config)
+        self.prepared = prepare_gait(config, lambda text: self._note(config, text))
         self._log("info", f"gait ready in {self.prepared.prepare_time:.2f} s: "
                           f"{self.prepared.describe()}")
         self.sim = Simulation(self.prepared, config.run.steps_per_period)
         self.clock = TickClock(config.run.publish_rate, config.run.tick_dt, 0.0, now)
-        self.worker = GaitWorker(prepare_gait, now)
+        self.worker = GaitWorker(prepare_gait, now, self._note)
         self.window = DiagnosticsWindow(0.0, now)
         self.paused = False
         self.gait_error = ""
@@ -92,8 +97,17 @@ class SwimmerRuntime:
                 self.worker.cancel()
             else:
                 self.worker.request(new)
-                self._log("info", f"preparing {new.describe()} "
-                                  f"({new.resolution.time_samples} solves)")
+                self._log("info", f"preparing {new.describe()}")
+
+    def _note(self, config: SwimmerConfig, text: str) -> None:
+        """Progress of a period solve, logged at most every NOTE_INTERVAL s per request."""
+        now = time.monotonic()
+        last_config, last = self._noted
+        if last_config is not config:
+            self._noted = (config, now)
+        elif now - last >= NOTE_INTERVAL:
+            self._noted = (config, now)
+            self._log("info", f"preparing {config.describe()}: {text}")
 
     def _take_change(self) -> None:
         change: GaitChange | None = self.worker.take()
@@ -189,7 +203,9 @@ class SwimmerRuntime:
             level, message = status(paused=self.paused, overruns=figures["overruns_window"],
                                     window=figures["window_s"], dimensionless=cfg.dimensionless,
                                     gait_error=self.gait_error, bag_error=bag_error,
-                                    preparing=preparing)
+                                    preparing=preparing,
+                                    accuracy="" if prep.result.accuracy.converged
+                                    else prep.result.accuracy.summary())
             values: dict[str, object] = {
                 **{k: v for k, v in figures.items() if k != "window_s"},
                 "real_time_factor_target": self.config.run.real_time_factor,
@@ -203,7 +219,10 @@ class SwimmerRuntime:
                 "species": cfg.values["species"],
                 "chirality": cfg.values["chirality"],
                 "model": cfg.model,
-                "modes": cfg.resolution.modes,
+                "modes": prep.result.resolution.modes,
+                "error_estimate": prep.result.accuracy.estimate,
+                "converged": prep.result.accuracy.converged,
+                "tolerance": prep.result.accuracy.tolerance,
                 "mean_speed_m_s" if not cfg.dimensionless else "mean_speed_dimensionless":
                     float(np.linalg.norm(prep.mean_velocity_si)),
                 "efficiency": prep.result.eta,

@@ -3,10 +3,10 @@
 The gait is the species preset with the point's fields as simulation values, or, without a
 species, the point's fields (c defaults to 0). ``eps`` fixes the slenderness: ``a = eps·L(0)``.
 The row is the point's key, the flat :class:`~..model.record.RunRecord` (inputs, resolution,
-⟨U⟩ lab, Ũ, ⟨U_b⟩ body, ⟨U_z⟩, η, wall time, ``error_estimate``), ``status`` and ``error``.
-With ``convergence`` the error estimate is the relative change of Ũ and η against a 0.75×
-coarser resolution (an upper bound on the default's error where the method converges
-spectrally). A point that fails gives a row with ``status = error`` and the message.
+⟨U⟩ lab, Ũ, ⟨U_b⟩ body, ⟨U_z⟩, η, wall time, ``error_estimate``, ``converged``,
+``tolerance``), ``status`` and ``error``. Every row is certified to the sweep's tolerance
+(docs/model.md §3): ``status = ok`` when it was reached, ``unconverged`` (with the reason in
+``error``) when not. A point that fails gives a row with ``status = error`` and the message.
 """
 
 from __future__ import annotations
@@ -15,18 +15,19 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
+from ..model.accuracy import TOLERANCE
+from ..model.certify import swim
 from ..model.gait import GAIT_FIELDS, Gait
 from ..model.record import ROW_FIELDS, RunRecord
 from ..model.resolution import default_resolution
 from ..model.species import gait_from
-from ..model.swimming import swim
 from .grid import point_key
 
 __all__ = ["COLUMNS", "STATUSES", "evaluate", "gait_of", "estimated_cost"]
 
 COLUMNS = ("key", *ROW_FIELDS, "status", "error")
-#: The status of a finished row.
-STATUSES = ("ok", "error")
+#: The status of a finished row: certified, computed but short of the tolerance, failed.
+STATUSES = ("ok", "unconverged", "error")
 
 
 def gait_of(point: Mapping[str, Any]) -> Gait:
@@ -46,13 +47,13 @@ def estimated_cost(point: Mapping[str, Any]) -> float:
     kernel assembly is O(Q·M) per node block, Q ∝ M), M for RFT; 0 if the gait is invalid."""
     try:
         gait = gait_of(point)
-        modes = default_resolution(gait.minor_waves, gait.epsilon, gait.steepness).modes
+        modes = default_resolution(gait.minor_waves, gait.steepness).modes
     except Exception:  # noqa: BLE001 - an invalid point fails fast anyway
         return 0.0
     return float(modes) ** (2 if point.get("model") == "sbt" else 1)
 
 
-def evaluate(point: Mapping[str, Any], convergence: bool = True) -> dict[str, Any]:
+def evaluate(point: Mapping[str, Any], tol: float = TOLERANCE) -> dict[str, Any]:
     """Swim one point; never raises for a bad gait (the row carries the error)."""
     row: dict[str, Any] = {c: None for c in COLUMNS}
     row.update({k: point.get(k) for k in ("species", "chirality", "model", *GAIT_FIELDS, "eps")})
@@ -60,16 +61,11 @@ def evaluate(point: Mapping[str, Any], convergence: bool = True) -> dict[str, An
     start = time.perf_counter()
     try:
         gait = gait_of(point)
-        result = swim(gait, model=point["model"])
-        estimate = None
-        if convergence:
-            coarse = swim(gait, model=point["model"],
-                          resolution=result.resolution.refined(modes=0.75, panels=0.75))
-            estimate = max(abs(coarse.U_tilde - result.U_tilde) / max(result.U_tilde, 1e-300),
-                           abs(coarse.eta - result.eta) / max(result.eta, 1e-300))
-        record = RunRecord.from_result(result, species=point.get("species"),
-                                       error_estimate=estimate)
-        row.update(record.as_row(), status="ok")
+        result = swim(gait, model=point["model"], tol=tol)
+        record = RunRecord.from_result(result, species=point.get("species"))
+        acc = result.accuracy
+        row.update(record.as_row(), status="ok" if acc.converged else "unconverged",
+                   error=None if acc.converged else acc.summary())
     except Exception as err:  # noqa: BLE001 - a failing point must not abort a sweep
         row["status"] = "error"
         row["error"] = f"{type(err).__name__}: {err}"

@@ -26,13 +26,15 @@ from typing import Any
 
 import numpy as np
 
+from ..model.accuracy import TOLERANCE
 from ..model.asymptotics import small_amplitude_speed
+from ..model.certify import swim
 from ..model.chirality import Chirality
 from ..model.errors import SuperhelixError
 from ..model.kinematics import quat_to_matrix
 from ..model.slenderness import log_parameter
 from ..model.species import SPECIES, preset
-from ..model.swimming import PERIOD, Swimmer, swim
+from ..model.swimming import PERIOD, Swimmer
 from ..pyplot import pyplot
 from .grid import expand, parse_axis
 from .runner import run_sweep
@@ -83,19 +85,27 @@ def _signed_levels(Z: np.ndarray, count: int = 21) -> np.ndarray:
     return np.linspace(-m, m, count)
 
 
+#: Tolerance of the points of ``superhelix figures --reduced``.
+REDUCED_TOLERANCE = 1e-2
+
+
 class _Context:
     def __init__(self, out: Path, reduced: bool, scheduler: str, workers: int | None,
                  progress: Callable[[str, int, int], None] | None) -> None:
         self.out, self.reduced, self.scheduler, self.workers = out, reduced, scheduler, workers
         self.progress = progress
+        self.unconverged: dict[str, int] = {}
+        #: every point is certified to this (a looser 1e-2 for the quick ``--reduced`` check)
+        self.tol = REDUCED_TOLERANCE if reduced else TOLERANCE
 
     def sweep(self, name: str, points: list[dict]) -> list[dict[str, Any]]:
         store = ResultStore(self.out / f"{name}.csv")
         report = None if self.progress is None else (
             lambda done, total: self.progress(name, done, total))
-        rows = run_sweep(points, store, self.scheduler, self.workers, convergence=False,
+        rows = run_sweep(points, store, self.scheduler, self.workers, tol=self.tol,
                          progress=report)
-        failed = [r for r in rows if r["status"] != "ok"]
+        self.unconverged[name] = sum(1 for r in rows if r["status"] == "unconverged")
+        failed = [r for r in rows if r["status"] == "error"]
         if failed:
             raise SuperhelixError(f"figure {name}: {len(failed)} points failed, e.g. "
                                   f"{failed[0]['error']} (see {store.path})")
@@ -104,6 +114,11 @@ class _Context:
     def finish(self, fig, name: str) -> Path:
         """Title and caption of :data:`TEXTS` (the caption under the panels), layout, save."""
         title, caption = TEXTS[name]
+        short = sum(self.unconverged.values())
+        if short:
+            caption += (f" {short} points did not reach the tolerance (status 'unconverged' in "
+                        "the CSV).")
+        self.unconverged.clear()
         fig.suptitle(title)
         _caption(fig, caption)
         fig.tight_layout(rect=(0, 0.04, 1, 1))

@@ -13,6 +13,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
+from ..model.accuracy import TOLERANCE
 from ..model.errors import SuperhelixError
 from .evaluate import COLUMNS, estimated_cost, evaluate
 from .grid import point_key
@@ -23,9 +24,9 @@ __all__ = ["run_sweep", "SCHEDULERS"]
 SCHEDULERS = ("serial", "local")
 
 
-def _serial(points: Sequence[dict], convergence: bool) -> Iterator[dict[str, Any]]:
+def _serial(points: Sequence[dict], tol: float) -> Iterator[dict[str, Any]]:
     for point in points:
-        yield evaluate(point, convergence)
+        yield evaluate(point, tol)
 
 
 def _worker_start(pids) -> None:
@@ -54,7 +55,7 @@ def _stop_workers(pids) -> None:
             pass
 
 
-def _local(points: Sequence[dict], convergence: bool, workers: int | None
+def _local(points: Sequence[dict], tol: float, workers: int | None
            ) -> Iterator[dict[str, Any]]:
     # fork when this process has no other threads (no main-module re-import, so scripts need
     # no __main__ guard); else a fork server, so workers inherit no threads (e.g. DDS's)
@@ -64,7 +65,7 @@ def _local(points: Sequence[dict], convergence: bool, workers: int | None
     pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=ctx,
                                initializer=_worker_start, initargs=(pids,))
     try:
-        futures = {pool.submit(evaluate, p, convergence): p for p in points}
+        futures = {pool.submit(evaluate, p, tol): p for p in points}
         for future in as_completed(futures):
             try:
                 row = future.result()
@@ -81,7 +82,7 @@ def _local(points: Sequence[dict], convergence: bool, workers: int | None
         pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _dask(points: Sequence[dict], convergence: bool, address: str
+def _dask(points: Sequence[dict], tol: float, address: str
           ) -> Iterator[dict[str, Any]]:
     try:
         from distributed import Client
@@ -94,7 +95,7 @@ def _dask(points: Sequence[dict], convergence: bool, address: str
     except (OSError, TimeoutError) as err:
         raise SuperhelixError(f"cannot reach the Dask scheduler at {address}: {err}") from None
     try:
-        futures = {client.submit(evaluate, p, convergence, key=f"superhelix-{point_key(p)}",
+        futures = {client.submit(evaluate, p, tol, key=f"superhelix-{point_key(p)}",
                                  pure=False): p for p in points}
         for future in dask_completed(list(futures)):
             try:
@@ -112,7 +113,7 @@ def _crashed(point: dict, err: BaseException) -> dict[str, Any]:
 
 
 def run_sweep(points: Sequence[dict], store: ResultStore, scheduler: str = "local",
-              workers: int | None = None, convergence: bool = True,
+              workers: int | None = None, tol: float = TOLERANCE,
               progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
     """Compute the points not yet in ``store`` and return every point's row in grid order.
     ``scheduler``: 'serial', 'local' (process pool, ``workers`` or all cores) or the address
@@ -128,11 +129,11 @@ def run_sweep(points: Sequence[dict], store: ResultStore, scheduler: str = "loca
         progress(done, len(points))
     if todo:
         if scheduler == "serial" or (scheduler == "local" and len(todo) == 1):
-            rows = _serial(todo, convergence)
+            rows = _serial(todo, tol)
         elif scheduler == "local":
-            rows = _local(todo, convergence, workers)
+            rows = _local(todo, tol, workers)
         elif "://" in scheduler:
-            rows = _dask(todo, convergence, scheduler)
+            rows = _dask(todo, tol, scheduler)
         else:
             raise SuperhelixError(f"scheduler = {scheduler!r} is not known: allowed serial, "
                                   "local or a Dask address tcp://host:port")

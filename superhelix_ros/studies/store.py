@@ -23,6 +23,7 @@ __all__ = ["ResultStore", "read_rows"]
 
 _TEXT = {"key", "species", "chirality", "model", "status", "error"}
 _INT = {"modes", "panels", "time_samples"}
+_BOOL = {"converged": {"True": True, "False": False}}
 
 
 def _parse(name: str, text: str) -> Any:
@@ -30,6 +31,10 @@ def _parse(name: str, text: str) -> Any:
         return None
     if name in _TEXT:
         return text
+    if name in _BOOL:
+        if text not in _BOOL[name]:
+            raise ValueError(f"{name} = {text!r}: allowed True or False")
+        return _BOOL[name][text]
     if name in _INT:
         return int(text)
     return float(text)
@@ -38,6 +43,8 @@ def _parse(name: str, text: str) -> Any:
 def _format(value: Any) -> str:
     if value is None:
         return ""
+    if isinstance(value, bool):
+        return str(value)
     if isinstance(value, numbers.Integral) and not isinstance(value, bool):
         return str(int(value))
     if isinstance(value, numbers.Real) and not isinstance(value, bool):
@@ -97,7 +104,7 @@ class ResultStore:
 
     def forget_failed(self) -> int:
         """Drop the error rows (to retry them); returns how many."""
-        failed = [k for k, r in self.rows.items() if r["status"] != "ok"]
+        failed = [k for k, r in self.rows.items() if r["status"] == "error"]
         for key in failed:
             del self.rows[key]
         self._rewrite(self.rows.values())

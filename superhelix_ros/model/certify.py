@@ -1,0 +1,280 @@
+"""Certified free swimming: the mean velocity and efficiency of a gait to a tolerance, with the
+error estimate that certifies them (docs/model.md §3, "Certified accuracy").
+
+:func:`swim` starts from the first-guess resolution of :func:`~.resolution.default_resolution`
+and estimates the error of the result in three independent directions, each the relative change
+of Ũ and η (the larger) when only that direction is coarsened or refined:
+
+- **modes**: the Galerkin system truncated to ``COARSE_MODES`` · M modes on the same nodes. The
+  truncated system is the leading block of the assembled one, so this costs one more LU per
+  time sample and no assembly.
+- **panels**: the quadrature coarsened to ``COARSE_PANELS`` × the panels, same modes (one
+  more assembly at 0.85² of the cost). A coarse quadrature so short that its system is
+  ill-conditioned counts as an infinite change (the panels are refined).
+- **time**: the period sampled at 2n instead of n times (the n samples are reused), on a
+  cheaper probe resolution (``PROBE`` × modes and panels) when the probe agrees with the
+  result to ``PROBE_AGREEMENT``, else on the result's own resolution.
+
+A component above the tolerance refines its direction (modes ×``REFINE_MODES`` with the panels
+that keep the nodes per mode, panels ×``REFINE_PANELS``, time samples ×2) and the whole estimate
+is made again, reusing every solve already done at an unchanged resolution. The reported result
+is the finest level; its estimate is the change to a coarser one, so for a converging method it
+bounds the error from above. If the tolerance is not reached within ``MAX_LEVELS`` resolutions
+or the bounds of :mod:`.resolution`, the result says so (``Accuracy.reason``).
+
+An explicit resolution (or explicit modes / panels / time samples) is not refined in those
+directions; the estimate is still computed and reported.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from fractions import Fraction
+
+import numpy as np
+
+from .accuracy import TOLERANCE, Accuracy, relative_change
+from .errors import ResolutionError
+from .filament import FilamentSolver, Solution
+from .gait import Gait
+from .resolution import (
+    MAX_MODES,
+    MAX_NODES,
+    NODES_PER_MODE,
+    PANEL_ORDER,
+    Resolution,
+    default_resolution,
+    definiteness_limit,
+)
+from .solvers import make_solver, solver_class
+from .swimming import PERIOD, PeriodMeans, SwimResult, body_mean_velocity, period_means, signals_of
+
+__all__ = ["swim", "COARSE_MODES", "COARSE_PANELS", "MAX_LEVELS"]
+
+COARSE_MODES = 0.85
+COARSE_PANELS = 0.85
+REFINE_MODES = 1.25
+REFINE_PANELS = 1.4
+PROBE = 0.6
+PROBE_AGREEMENT = 0.1
+MAX_LEVELS = 10
+#: Velocities below this fraction of the instantaneous body speed count as zero (a gait that
+#: does not swim has no relative error).
+SPEED_FLOOR = 1e-9
+
+Progress = Callable[[str], None]
+
+
+class _Level:
+    """One spatial resolution: its solver and every solve made with it, by period fraction."""
+
+    def __init__(self, gait: Gait, model: str, res: Resolution, truncate: bool) -> None:
+        self.res = res
+        self.solver: FilamentSolver = make_solver(gait, model=model, resolution=res)
+        has_modes = model == "sbt"
+        self.truncation = max(2, int(COARSE_MODES * res.modes)) if truncate and has_modes \
+            else None
+        self._sols: dict[Fraction, list[Solution]] = {}
+
+    def solutions(self, n: int, progress: Progress | None) -> list[list[Solution]]:
+        """Solutions at ``t_k = 2πk/n``: ``[full, truncated]`` (or ``[full]``) per sample."""
+        out = []
+        for k in range(n):
+            key = Fraction(k, n)
+            if key not in self._sols:
+                trunc = () if self.truncation is None else (self.truncation,)
+                self._sols[key] = self.solver.solve_levels(PERIOD * float(key), trunc)
+                if progress is not None:
+                    res = self.res
+                    progress(f"modes {res.modes} panels {res.panels}: t {k + 1}/{n}")
+            out.append(self._sols[key])
+        return out
+
+    def means(self, n: int, which: int, progress: Progress | None) -> PeriodMeans:
+        """Period means of the full (``which`` 0) or truncated (1) solutions at n samples."""
+        sols = [s[which] for s in self.solutions(n, progress)]
+        return period_means(signals_of(sols), self.solver.xi_par, self.solver.length0)
+
+
+class _Certifier:
+    """The refinement loop of :func:`swim` (see the module docstring)."""
+
+    def __init__(self, gait: Gait, model: str, tol: float, progress: Progress | None) -> None:
+        self.gait, self.model, self.tol, self.progress = gait, model, tol, progress
+        self._levels: dict[tuple[int, int, bool], _Level] = {}
+        self.limit = definiteness_limit(gait.epsilon) if model == "sbt" else MAX_MODES
+
+    def level(self, res: Resolution, truncate: bool = True) -> _Level:
+        key = (res.modes, res.panels, truncate)
+        if key not in self._levels:
+            self._levels[key] = _Level(self.gait, self.model, res, truncate)
+        return self._levels[key]
+
+    def change(self, a: PeriodMeans, b: PeriodMeans, speed: float) -> float:
+        """The larger relative change of Ũ and η between two results."""
+        floor = SPEED_FLOOR * speed
+        eta_floor = a.eta * (floor / a.U_tilde) ** 2 if a.U_tilde > 0 else 0.0
+        return max(relative_change(a.U_tilde, b.U_tilde, floor),
+                   relative_change(a.eta, b.eta, eta_floor))
+
+    def estimate(self, res: Resolution, skip: frozenset[str], early: bool
+                 ) -> tuple[Resolution, PeriodMeans, dict[str, float | None], float]:
+        """Result and error components at ``res``; with ``early`` stop at the first component
+        above the tolerance that may be refined (not in ``skip``), leaving the rest None."""
+        n = res.time_samples
+        level = self.level(res)
+        fine = level.means(n, 0, self.progress)
+        sols = level.solutions(n, None)
+        speed = float(np.sqrt(np.mean([s[0].U @ s[0].U for s in sols])))
+        rcond = min(s[0].rcond for s in sols)
+        comps: dict[str, float | None] = {"modes": None, "panels": None, "time": None}
+        if level.truncation is not None:
+            comps["modes"] = self.change(fine, level.means(n, 1, self.progress), speed)
+            if early and "modes" not in skip and comps["modes"] > self.tol:
+                return res, fine, comps, rcond
+        coarse = replace(res, panels=max(1, int(COARSE_PANELS * res.panels)))
+        if coarse.panels < res.panels:
+            try:
+                other = self.level(coarse, truncate=False).means(n, 0, self.progress)
+                comps["panels"] = self.change(fine, other, speed)
+            except ResolutionError:
+                comps["panels"] = math.inf
+            if early and "panels" not in skip and comps["panels"] > self.tol:
+                return res, fine, comps, rcond
+        res, fine, comps["time"] = self.time_change(res, fine, speed)
+        return res, fine, comps, rcond
+
+    def time_change(self, res: Resolution, fine: PeriodMeans, speed: float
+                    ) -> tuple[Resolution, PeriodMeans, float]:
+        """The change from n to 2n samples, on the probe if it agrees with ``fine``, else on
+        ``res`` itself (then the result moves to 2n samples)."""
+        n = res.time_samples
+        if self.model == "sbt" and res.modes <= self.limit:
+            probe = Resolution(max(2, math.ceil(PROBE * res.modes)),
+                               max(1, math.ceil(PROBE * res.panels)), res.order, n)
+            level = self.level(probe, truncate=False)
+            try:
+                double = level.means(2 * n, 0, self.progress)
+                if self.change(fine, double, speed) <= PROBE_AGREEMENT:
+                    return res, fine, self.change(double, level.means(n, 0, None), speed)
+            except ResolutionError:
+                pass  # the probe is too coarse to say anything: use the result's resolution
+        double = self.level(res).means(2 * n, 0, self.progress)
+        return replace(res, time_samples=2 * n), double, self.change(double, fine, speed)
+
+
+def _refined(res: Resolution, direction: str) -> Resolution:
+    """The next resolution in one direction (ResolutionError beyond the bounds)."""
+    if direction == "modes":
+        modes = math.ceil(REFINE_MODES * res.modes)
+        panels = max(math.ceil(NODES_PER_MODE * modes / PANEL_ORDER),
+                     math.ceil(REFINE_MODES * res.panels))
+        return Resolution(modes, panels, res.order, res.time_samples)
+    if direction == "panels":
+        return replace(res, panels=math.ceil(REFINE_PANELS * res.panels))
+    return replace(res, time_samples=2 * res.time_samples)
+
+
+def _within_bounds(res: Resolution) -> str | None:
+    if res.modes > MAX_MODES:
+        return f"would need more than {MAX_MODES} modes"
+    if res.panels * res.order > MAX_NODES:
+        return f"would need more than {MAX_NODES} quadrature nodes"
+    if res.time_samples > 256:
+        return "would need more than 256 time samples"
+    return None
+
+
+def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None,
+         modes: int | None = None, panels: int | None = None, time_samples: int | None = None,
+         tol: float = TOLERANCE, progress: Progress | None = None) -> SwimResult:
+    """Mean swimming of a gait (docs/model.md §4) certified to the relative tolerance ``tol``
+    in Ũ and η (docs/model.md §3): the c = 0 period sampled and solved, the lab screw ``g_T``
+    integrated with Magnus steps, its exact long-time mean velocity, ``η = ξ∥ L Ũ² / ⟨P⟩``, and
+    the :class:`~.accuracy.Accuracy` of the result (see the module docstring).
+
+    ``resolution`` fixes all three directions; ``modes``, ``panels``, ``time_samples`` fix one
+    each; the others are refined until the estimate is at most ``tol``. ``progress`` is called
+    with a short note after every solve.
+    """
+    if not (isinstance(tol, float | int) and 1e-12 <= tol <= 0.5):
+        raise ResolutionError(f"tolerance = {tol!r} is out of range: allowed 1e-12 <= "
+                              "tolerance <= 0.5")
+    solver_class(model)
+    start = time.perf_counter()
+    if resolution is not None:
+        fixed = frozenset({"modes", "panels", "time"})
+        res = resolution
+    else:
+        fixed = frozenset(name for name, value in
+                          (("modes", modes), ("panels", panels), ("time", time_samples))
+                          if value is not None)
+        res = default_resolution(gait.minor_waves, gait.steepness, modes=modes, panels=panels,
+                                 time_samples=time_samples)
+    cert = _Certifier(gait, model, float(tol), progress)
+    history: list[dict] = []
+    reason = None
+    for count in range(1, MAX_LEVELS + 1):
+        try:
+            res, means, comps, rcond = cert.estimate(res, fixed, early=True)
+        except ResolutionError:
+            if "panels" in fixed or count == MAX_LEVELS:
+                raise
+            res = replace(res, panels=math.ceil(REFINE_PANELS * res.panels))  # short quadrature
+            continue
+        if res.modes > cert.limit and comps["modes"] is not None and "modes" not in fixed:
+            # beyond the definiteness limit a solution may drift slowly with M while its
+            # truncations agree: the change from the previous level counts too
+            prev = history[-1]["means"] if history else None
+            drift = math.inf if prev is None else cert.change(means, prev, 0.0)
+            comps["modes"] = max(comps["modes"], drift)
+        history.append({"resolution": res.as_dict(), **comps, "rcond": rcond, "means": means})
+        todo = [k for k in ("modes", "panels", "time")
+                if comps[k] is not None and comps[k] > tol]
+        if not todo:
+            break
+        if (res.modes > cert.limit and len(history) >= 3
+                and history[-1]["modes"] >= 0.5 * history[-3]["modes"] > tol):
+            reason = "the solution drifts with M instead of converging"
+            break
+        free = [k for k in todo if k not in fixed]
+        if not free:
+            reason = f"{', '.join(todo)} fixed by the caller"
+            break
+        direction = free[0]
+        if (direction == "modes" and len(history) > 1 and history[-2]["modes"] is not None
+                and comps["modes"] > history[-2]["modes"]):
+            direction = "panels"  # more modes made it worse: the quadrature is short
+        nxt = _refined(res, direction)
+        reason = _within_bounds(nxt)
+        if reason is not None:
+            break
+        res = nxt
+    else:
+        reason = f"not reached within {MAX_LEVELS} resolutions"
+    if any(v is None for v in comps.values()) and (reason is not None or todo):
+        last = history[-1]["modes"] if history else None
+        res, means, comps, rcond = cert.estimate(res, fixed, early=False)
+        if last is not None and comps["modes"] is not None:
+            comps["modes"] = max(comps["modes"], last)
+    level = cert.level(res)
+    signals = signals_of([s[0] for s in level.solutions(res.time_samples, None)])
+    if reason is not None and res.modes > cert.limit:
+        reason += (f"; {res.modes} modes are beyond the definiteness limit {cert.limit} at "
+                   f"eps = {gait.epsilon:.3g}, where this gait does not converge in M")
+    if reason is not None:
+        reason = f"{reason} (best at modes {res.modes}, panels {res.panels}, " \
+                 f"time samples {res.time_samples})"
+    for entry in history:
+        entry.pop("means")
+    accuracy = Accuracy(float(tol), comps["modes"], comps["panels"], comps["time"],
+                        levels=len(history), adaptive=len(fixed) < 3, reason=reason,
+                        history=tuple(history))
+    solver = level.solver
+    return SwimResult(gait, model, means.U_mean, means.U_tilde, float(means.U_mean[2]),
+                      body_mean_velocity(gait, signals), means.eta, means.power,
+                      solver.length0, solver.epsilon, solver.c0, res, signals, means.screw,
+                      accuracy, time.perf_counter() - start, solver)
