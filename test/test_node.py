@@ -320,7 +320,7 @@ def test_run_settings_change_live_without_a_new_solve(graph):
 @pytest.mark.parametrize("text, words", [
     ("swimmer:\n  ros__parameters:\n    species: [oops\n", "Couldn't parse params file"),
     ("swimmer:\n  ros__parameters:\n    R: 5\n", "R = 5 must be a float (write 5.0)"),
-    ("swimmer:\n  ros__parameters:\n    a: 0.9\n    species: custom\n", "eps"),
+    ("swimmer:\n  ros__parameters:\n    a: 9.0\n    species: custom\n", "eps"),
 ])
 def test_malformed_params_file_exits_2_with_one_line(tmp_path, text, words):
     params = tmp_path / "params.yaml"
