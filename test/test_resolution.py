@@ -98,3 +98,12 @@ def test_physics_core_imports_no_ros():
             "print(bad); sys.exit(1 if bad else 0)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_a_refinement_beyond_the_bounds_is_reported_not_raised(culicoides_same, monkeypatch):
+    from superhelix_ros.model import certify
+
+    monkeypatch.setattr(certify, "REFINE_MODES", 100.0)  # the next level needs 9900 modes
+    acc = swim(culicoides_same).accuracy
+    assert not acc.converged and "out of bounds" in acc.reason
+    assert "modes <= 1500" in acc.reason and acc.modes > acc.tolerance

@@ -42,12 +42,10 @@ from .filament import FilamentSolver, Solution
 from .gait import Gait
 from .resolution import (
     MAX_MODES,
-    MAX_NODES,
-    NODES_PER_MODE,
-    PANEL_ORDER,
     Resolution,
     default_resolution,
     definiteness_limit,
+    panels_for,
 )
 from .solvers import make_solver, solver_class
 from .swimming import PERIOD, PeriodMeans, SwimResult, body_mean_velocity, period_means, signals_of
@@ -166,26 +164,18 @@ class _Certifier:
         return replace(res, time_samples=2 * n), double, self.change(double, fine, speed)
 
 
-def _refined(res: Resolution, direction: str) -> Resolution:
-    """The next resolution in one direction (ResolutionError beyond the bounds)."""
+def _refined(res: Resolution, direction: str, minor_waves: float) -> Resolution:
+    """The next resolution in one direction: modes ×REFINE_MODES with the panels of
+    :func:`~.resolution.panels_for` (at least REFINE_MODES × the panels), panels
+    ×REFINE_PANELS, or twice the time samples. ResolutionError beyond the bounds of
+    :class:`~.resolution.Resolution`."""
     if direction == "modes":
         modes = math.ceil(REFINE_MODES * res.modes)
-        panels = max(math.ceil(NODES_PER_MODE * modes / PANEL_ORDER),
-                     math.ceil(REFINE_MODES * res.panels))
+        panels = max(panels_for(modes, minor_waves), math.ceil(REFINE_MODES * res.panels))
         return Resolution(modes, panels, res.order, res.time_samples)
     if direction == "panels":
         return replace(res, panels=math.ceil(REFINE_PANELS * res.panels))
     return replace(res, time_samples=2 * res.time_samples)
-
-
-def _within_bounds(res: Resolution) -> str | None:
-    if res.modes > MAX_MODES:
-        return f"would need more than {MAX_MODES} modes"
-    if res.panels * res.order > MAX_NODES:
-        return f"would need more than {MAX_NODES} quadrature nodes"
-    if res.time_samples > 256:
-        return "would need more than 256 time samples"
-    return None
 
 
 def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None,
@@ -238,7 +228,9 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
             break
         if (res.modes > cert.limit and len(history) >= 3
                 and history[-1]["modes"] >= 0.5 * history[-3]["modes"] > tol):
-            reason = "the solution drifts with M instead of converging"
+            reason = (f"the solution drifts with M instead of converging; {res.modes} modes are "
+                      f"beyond the definiteness limit {cert.limit} at eps = "
+                      f"{gait.epsilon:.3g}, where this gait does not converge in M")
             break
         free = [k for k in todo if k not in fixed]
         if not free:
@@ -248,23 +240,20 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
         if (direction == "modes" and len(history) > 1 and history[-2]["modes"] is not None
                 and comps["modes"] > history[-2]["modes"]):
             direction = "panels"  # more modes made it worse: the quadrature is short
-        nxt = _refined(res, direction)
-        reason = _within_bounds(nxt)
-        if reason is not None:
+        try:
+            res = _refined(res, direction, gait.minor_waves)
+        except ResolutionError as err:
+            reason = f"the next resolution is out of bounds ({err})"
             break
-        res = nxt
     else:
         reason = f"not reached within {MAX_LEVELS} resolutions"
-    if any(v is None for v in comps.values()) and (reason is not None or todo):
+    if reason is not None and any(v is None for v in comps.values()):
         last = history[-1]["modes"] if history else None
         res, means, comps, rcond = cert.estimate(res, fixed, early=False)
         if last is not None and comps["modes"] is not None:
             comps["modes"] = max(comps["modes"], last)
     level = cert.level(res)
     signals = signals_of([s[0] for s in level.solutions(res.time_samples, None)])
-    if reason is not None and res.modes > cert.limit:
-        reason += (f"; {res.modes} modes are beyond the definiteness limit {cert.limit} at "
-                   f"eps = {gait.epsilon:.3g}, where this gait does not converge in M")
     if reason is not None:
         reason = f"{reason} (best at modes {res.modes}, panels {res.panels}, " \
                  f"time samples {res.time_samples})"

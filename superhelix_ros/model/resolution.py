@@ -12,7 +12,7 @@ refused is a system too ill-conditioned to carry the tolerance (:data:`RCOND_MIN
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from .errors import ResolutionError
 from .quadrature import log_eigenvalues
@@ -69,12 +69,6 @@ class Resolution:
                 raise ResolutionError(
                     f"{name} = {value!r} is out of range: allowed integer {low} <= {name} <= "
                     f"{high} (a bound on the memory and time of one solve)")
-
-    def refined(self, modes: float = 1.0, panels: float = 1.0, time: int = 0) -> Resolution:
-        """A finer resolution (factors on modes and panels, extra time samples)."""
-        return replace(self, modes=int(math.ceil(self.modes * modes)),
-                       panels=int(math.ceil(self.panels * panels)),
-                       time_samples=self.time_samples + time)
 
     def as_dict(self) -> dict[str, int]:
         """JSON-ready dict."""

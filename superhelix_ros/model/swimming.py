@@ -33,7 +33,6 @@ __all__ = [
     "PeriodMeans",
     "period_means",
     "signals_of",
-    "sample_period",
     "integrate",
     "SwimmerState",
     "Swimmer",
@@ -96,17 +95,6 @@ def signals_of(sols: list[Solution]) -> BodySignals:
     return BodySignals(np.array([s.t for s in sols]), np.array([s.U for s in sols]),
                        np.array([s.Omega for s in sols]), np.array([s.power for s in sols]),
                        np.array([s.L for s in sols]), np.array([s.f for s in sols]))
-
-
-def sample_period(solver: FilamentSolver, samples: int,
-                  progress: Callable[[], None] | None = None) -> BodySignals:
-    """Solve at ``t_k = 2πk/samples`` (the solver's shape must be 2π-periodic, c = 0)."""
-    sols = []
-    for t in PERIOD * np.arange(samples) / samples:
-        sols.append(solver.solve(float(t)))
-        if progress is not None:
-            progress()
-    return signals_of(sols)
 
 
 def period_screw(twist: Callable[[float], np.ndarray], steps: int = LAB_STEPS) -> Pose:
