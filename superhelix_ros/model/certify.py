@@ -142,13 +142,14 @@ class _Certifier:
                 comps["panels"] = math.inf
             if early and "panels" not in skip and comps["panels"] > self.tol:
                 return res, fine, comps, rcond
-        res, fine, comps["time"] = self.time_change(res, fine, speed)
+        res, fine, comps["time"] = self.time_change(res, fine, speed, "time" in skip)
         return res, fine, comps, rcond
 
-    def time_change(self, res: Resolution, fine: PeriodMeans, speed: float
+    def time_change(self, res: Resolution, fine: PeriodMeans, speed: float, fixed: bool
                     ) -> tuple[Resolution, PeriodMeans, float]:
         """The change from n to 2n samples, on the probe if it agrees with ``fine``, else on
-        ``res`` itself (then the result moves to 2n samples)."""
+        ``res`` itself (then the result moves to 2n samples, unless the time samples are
+        ``fixed`` by the caller)."""
         n = res.time_samples
         if self.model == "sbt" and res.modes <= self.limit:
             probe = Resolution(max(2, math.ceil(PROBE * res.modes)),
@@ -161,6 +162,8 @@ class _Certifier:
             except ResolutionError:
                 pass  # the probe is too coarse to say anything: use the result's resolution
         double = self.level(res).means(2 * n, 0, self.progress)
+        if fixed:
+            return res, fine, self.change(double, fine, speed)
         return replace(res, time_samples=2 * n), double, self.change(double, fine, speed)
 
 
