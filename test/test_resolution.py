@@ -3,6 +3,7 @@ bounds the true error, and the tolerance is met or the result says why not."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 
@@ -14,18 +15,27 @@ from superhelix_ros.model import (
     Gait,
     Resolution,
     SuperhelixError,
+    make_solver,
     preset,
     species_names,
     swim,
 )
+from superhelix_ros.model.resolution import MAX_MODES, MAX_NODES
+from superhelix_ros.model.swimming import PERIOD, period_means, signals_of
 
 
 def _true_error(gait: Gait, result) -> float:
-    """Relative error (the larger of Ũ and η) against a much finer fixed solve."""
+    """Relative error (the larger of Ũ and η) against a much finer fixed solve: 1.3× the modes
+    with at least 3.5 nodes per mode (fewer make systems of 700+ modes ill-conditioned) and
+    1.5× the panels, twice the time samples; values only, no estimate of its own."""
     res = result.resolution
-    fine = swim(gait, resolution=Resolution(int(1.5 * res.modes) + 1,
-                                            int(1.8 * res.panels) + 1, res.order,
-                                            2 * res.time_samples))
+    modes = min(MAX_MODES, math.ceil(1.3 * res.modes))
+    panels = min(MAX_NODES // res.order, max(math.ceil(1.5 * res.panels),
+                                             math.ceil(3.5 * modes / res.order)))
+    solver = make_solver(gait, resolution=Resolution(modes, panels, res.order))
+    n = 2 * res.time_samples
+    sols = [solver.solve(PERIOD * k / n) for k in range(n)]
+    fine = period_means(signals_of(sols), solver.xi_par, solver.length0)
     return max(abs(result.U_tilde / fine.U_tilde - 1), abs(result.eta / fine.eta - 1))
 
 

@@ -2,10 +2,10 @@
 (docs/model.md §3, "Certified accuracy").
 
 Each component is the relative change of Ũ and of η (the larger of the two) when one
-resolution is changed and the others held: ``modes`` (the Galerkin system truncated to 0.85 M on
-the same nodes), ``panels`` (0.85× the quadrature panels, same modes) and ``time`` (the period
-sampled at 2n instead of n times). ``estimate`` is the largest component; ``converged`` is
-``estimate <= tolerance`` with no reason against it.
+resolution is changed and the others held: ``modes`` (the Galerkin system truncated to 0.85 M
+and to 0.7 M on the same nodes, the larger change), ``panels`` (0.85× the quadrature panels,
+same modes) and ``time`` (the period sampled at 2n instead of n times). ``estimate`` is the
+largest component; ``converged`` is ``estimate <= tolerance`` with no reason against it.
 """
 
 from __future__ import annotations

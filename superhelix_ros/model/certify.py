@@ -5,9 +5,10 @@ error estimate that certifies them (docs/model.md §3, "Certified accuracy").
 and estimates the error of the result in three independent directions, each the relative change
 of Ũ and η (the larger) when only that direction is coarsened or refined:
 
-- **modes**: the Galerkin system truncated to ``COARSE_MODES`` · M modes on the same nodes. The
-  truncated system is the leading block of the assembled one, so this costs one more LU per
-  time sample and no assembly.
+- **modes**: the Galerkin system truncated to each of ``COARSE_MODES`` × M modes on the same
+  nodes, the largest change counting (the modes converge in steps and with overshoot, so one
+  close truncation can agree on a plateau). A truncated system is the leading block of the
+  assembled one, so each costs one more LU per time sample and no assembly.
 - **panels**: the quadrature coarsened to ``COARSE_PANELS`` × the panels, same modes (one
   more assembly at 0.85² of the cost). A coarse quadrature so short that its system is
   ill-conditioned counts as an infinite change (the panels are refined).
@@ -52,7 +53,7 @@ from .swimming import PERIOD, PeriodMeans, SwimResult, body_mean_velocity, perio
 
 __all__ = ["swim", "COARSE_MODES", "COARSE_PANELS", "MAX_LEVELS"]
 
-COARSE_MODES = 0.85
+COARSE_MODES = (0.85, 0.7)
 COARSE_PANELS = 0.85
 REFINE_MODES = 1.25
 REFINE_PANELS = 1.4
@@ -73,18 +74,18 @@ class _Level:
         self.res = res
         self.solver: FilamentSolver = make_solver(gait, model=model, resolution=res)
         has_modes = model == "sbt"
-        self.truncation = max(2, int(COARSE_MODES * res.modes)) if truncate and has_modes \
-            else None
+        self.truncations = tuple(max(2, int(f * res.modes)) for f in COARSE_MODES) \
+            if truncate and has_modes else ()
         self._sols: dict[Fraction, list[Solution]] = {}
 
     def solutions(self, n: int, progress: Progress | None) -> list[list[Solution]]:
-        """Solutions at ``t_k = 2πk/n``: ``[full, truncated]`` (or ``[full]``) per sample."""
+        """Solutions at ``t_k = 2πk/n``: ``[full, *truncated]`` per sample."""
         out = []
         for k in range(n):
             key = Fraction(k, n)
             if key not in self._sols:
-                trunc = () if self.truncation is None else (self.truncation,)
-                self._sols[key] = self.solver.solve_levels(PERIOD * float(key), trunc)
+                self._sols[key] = self.solver.solve_levels(PERIOD * float(key),
+                                                           self.truncations)
                 if progress is not None:
                     res = self.res
                     progress(f"modes {res.modes} panels {res.panels}: t {k + 1}/{n}")
@@ -92,7 +93,8 @@ class _Level:
         return out
 
     def means(self, n: int, which: int, progress: Progress | None) -> PeriodMeans:
-        """Period means of the full (``which`` 0) or truncated (1) solutions at n samples."""
+        """Period means of the full (``which`` 0) or the ``which``-th truncated solutions at n
+        samples."""
         sols = [s[which] for s in self.solutions(n, progress)]
         return period_means(signals_of(sols), self.solver.xi_par, self.solver.length0)
 
@@ -129,8 +131,9 @@ class _Certifier:
         speed = float(np.sqrt(np.mean([s[0].U @ s[0].U for s in sols])))
         rcond = min(s[0].rcond for s in sols)
         comps: dict[str, float | None] = {"modes": None, "panels": None, "time": None}
-        if level.truncation is not None:
-            comps["modes"] = self.change(fine, level.means(n, 1, self.progress), speed)
+        if level.truncations:
+            comps["modes"] = max(self.change(fine, level.means(n, k, self.progress), speed)
+                                 for k in range(1, len(level.truncations) + 1))
             if early and "modes" not in skip and comps["modes"] > self.tol:
                 return res, fine, comps, rcond
         coarse = replace(res, panels=max(1, int(COARSE_PANELS * res.panels)))
