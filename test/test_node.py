@@ -290,8 +290,13 @@ def test_subprocess_publishes_and_ends_cleanly_on_signal(graph, sig):
 
 
 def test_subprocess_with_a_bad_parameter_exits_2_with_one_line():
-    proc = launch("--ros-args", "-p", "a:=2.0", "-p", "species:=custom")
-    _, err = proc.communicate(timeout=30)
+    proc = launch("--ros-args", "-p", "a:=9.0", "-p", "species:=custom")  # eps > 0.05
+    try:
+        _, err = proc.communicate(timeout=30)
+    finally:  # a node that wrongly ran must not publish into the following tests
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
     assert proc.returncode == 2
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("swimmer_node: error: "), err

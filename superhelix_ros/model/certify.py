@@ -232,7 +232,7 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
                 if comps[k] is not None and comps[k] > tol]
         if not todo:
             break
-        if (res.modes > cert.limit and len(history) >= 3
+        if (len(history) >= 3 and history[-3]["resolution"]["modes"] > cert.limit
                 and history[-1]["modes"] >= 0.5 * history[-3]["modes"] > tol):
             reason = (f"the solution drifts with M instead of converging; {res.modes} modes are "
                       f"beyond the definiteness limit {cert.limit} at eps = "
