@@ -5,8 +5,9 @@ gait-change latency, for Culicoides and Tenebrio at real-time factor 1.
 
 The node runs as a subprocess (``python -m superhelix_ros.ros.node``) on a private DDS domain; an
 in-process :class:`TopicMonitor` (test/support) receives. Targets (2 cores): 200 Hz
-pose and 30 Hz cloud sustained with p99 jitter < 5 ms, < 25 % of one core, a gait change live
-within 2 s for Culicoides. Prints figures; asserts nothing.
+pose and 30 Hz cloud sustained with p99 jitter < 5 ms, < 25 % of one core; the first pose within
+1 s of start (Culicoides); a gait change live within 0.5 s (Culicoides) and 2 s (Tenebrio),
+provisional first and then certified (docs/ros.md). Prints figures; asserts nothing.
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ def diag_value(msg: DiagnosticArray, key: str) -> str:
 
 
 def run(species: str, seconds: float) -> None:
+    launched = time.monotonic()
     proc = subprocess.Popen(
         [sys.executable, "-m", "superhelix_ros.ros.node", "--ros-args", "-p",
          f"species:={species}"],
@@ -67,6 +69,9 @@ def run(species: str, seconds: float) -> None:
     try:
         if not mon.wait_for("/swimmer/pose", 50, timeout=60):
             raise RuntimeError("no poses from the node: " + proc.stderr.read()[-2000:])
+        first = mon.received["/swimmer/pose"].arrivals[0] - launched
+        print(f"{species}: first pose {first:.2f} s after the process started (interpreter, "
+              "imports, DDS discovery and the first gait included)")
         time.sleep(1.0)
         start, cpu0 = time.monotonic(), cpu_seconds(proc.pid)
         time.sleep(seconds)
@@ -96,8 +101,12 @@ def run(species: str, seconds: float) -> None:
                 break
             time.sleep(0.01)
         print(f"{species}: gait change (chirality -> same) accepted in {1e3 * accepted:.0f} ms,"
-              f" live after {float(diag_value(msg, 'gait_change_latency_s')):.2f} s (solve "
-              f"{float(diag_value(msg, 'solve_time_s')):.2f} s)")
+              f" live after {float(diag_value(msg, 'gait_change_latency_s')):.2f} s "
+              f"(estimate {float(diag_value(msg, 'error_estimate')):.1e})")
+        while diag_value(mon.latest("/diagnostics"), "converged") != "True":
+            time.sleep(0.01)
+        print(f"{species}: certified to 1e-4 {time.monotonic() - t0:.2f} s after the request "
+              f"(solve {float(diag_value(mon.latest('/diagnostics'), 'solve_time_s')):.2f} s)")
         t1 = time.monotonic()
         time.sleep(3.0)
         dt = poses.intervals(t1)

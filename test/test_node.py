@@ -89,7 +89,8 @@ def test_every_topic_arrives_with_its_type_frames_qos_and_rate(graph):
         assert mon.latest(f"/swimmer/{topic}").header.frame_id == "odom"
     cloud = mon.latest("/swimmer/flagellum")
     assert [f.name for f in cloud.fields] == ["x", "y", "z", "s", "fx", "fy", "fz"]
-    assert cloud.width == 420 and cloud.height == 1 and cloud.is_dense
+    nodes = swimmer.runtime.prepared.solver.disc.size  # stride 1: every quadrature node
+    assert cloud.width == nodes and cloud.height == 1 and cloud.is_dense
     assert mon.latest("/swimmer/marker").type == Marker.LINE_STRIP
     status = mon.latest("/diagnostics").status[0]
     values = {kv.key: kv.value for kv in status.values}

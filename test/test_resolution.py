@@ -26,12 +26,12 @@ from superhelix_ros.model.swimming import PERIOD, period_means, signals_of
 
 def _true_error(gait: Gait, result) -> float:
     """Relative error (the larger of Ũ and η) against a much finer fixed solve: 1.3× the modes
-    with at least 3.5 nodes per mode (fewer make systems of 700+ modes ill-conditioned) and
-    1.5× the panels, twice the time samples; values only, no estimate of its own."""
+    with 1.5× the panels and at least 2.5 nodes per mode (Chebyshev panels: 1.5 are within
+    6e-7 of 5), twice the time samples; values only, no estimate of its own."""
     res = result.resolution
     modes = min(MAX_MODES, math.ceil(1.3 * res.modes))
     panels = min(MAX_NODES // res.order, max(math.ceil(1.5 * res.panels),
-                                             math.ceil(3.5 * modes / res.order)))
+                                             math.ceil(2.5 * modes / res.order)))
     solver = make_solver(gait, resolution=Resolution(modes, panels, res.order))
     n = 2 * res.time_samples
     sols = [solver.solve(PERIOD * k / n) for k in range(n)]
@@ -80,7 +80,7 @@ def test_random_gaits_meet_the_tolerance_or_say_why_and_the_estimate_is_honest(i
     gait = Gait.from_fields(chi, **fields)
     result = swim(gait)
     acc = result.accuracy
-    if not acc.converged:  # reported, with the reason (draw 10: drift beyond the limit)
+    if not acc.converged:  # reported, with the reason (none of these 30 draws, today)
         assert acc.reason and "NOT CONVERGED" in acc.summary()
         return
     err = _true_error(gait, result)

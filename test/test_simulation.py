@@ -3,14 +3,23 @@
 from __future__ import annotations
 
 import math
+import threading
+import time
 
 import numpy as np
 import pytest
 
-from superhelix_ros.model import TOLERANCE, preset
+from superhelix_ros.model import TOLERANCE, preset, swim
 from superhelix_ros.model.kinematics import quat_to_matrix
 from superhelix_ros.model.swimming import PERIOD
-from superhelix_ros.runtime import ConfigError, Simulation, defaults, prepare, validate
+from superhelix_ros.runtime import (
+    ConfigError,
+    Simulation,
+    SwimmerRuntime,
+    defaults,
+    prepare,
+    validate,
+)
 from superhelix_ros.runtime.config import SolveRequest, preset_fields
 from superhelix_ros.runtime.parameters import CUSTOM, PARAMETERS
 
@@ -177,3 +186,94 @@ def test_force_density_scales_with_viscosity(culicoides):
     _, _, f1 = culicoides.body_flagellum(0.01, viscosity=1e-3)
     _, _, f2 = culicoides.body_flagellum(0.01, viscosity=2e-3)
     assert np.allclose(f2, 2 * f1)
+
+
+def test_a_refined_solve_offers_one_provisional_result_on_the_way():
+    gait = preset("culicoides_melleus", "same")  # 99 modes first, certified at about 170
+    offers = []
+    final = swim(gait, provisional=offers.append)
+    (early,) = offers
+    assert early.accuracy.reason.startswith("provisional, refining to 0.0001")
+    assert not early.accuracy.converged and early.accuracy.estimate <= 1e-2
+    assert early.resolution.modes < final.resolution.modes and final.accuracy.converged
+    assert abs(early.U_tilde / final.U_tilde - 1) <= 1e-2
+
+
+def test_a_gait_certified_at_its_first_resolution_offers_nothing_provisional():
+    offers = []
+    result = swim(preset("culicoides_melleus", "opposite"), provisional=offers.append)
+    assert result.accuracy.converged and result.accuracy.levels == 1 and offers == []
+
+
+def test_the_runtime_starts_on_the_provisional_gait_and_certifies_it_in_place():
+    """The swimmer moves as soon as a provisional gait exists; the certified one replaces it
+    without a reset and without counting as a gait change (docs/ros.md)."""
+    release = threading.Event()
+
+    def held(config, progress, provisional):
+        def offer(prepared):
+            provisional(prepared)
+            release.wait(60)  # the refinement waits until the test has looked
+
+        return prepare(config, progress, offer)
+
+    values = defaults() | {"chirality": "same"} | preset_fields("culicoides_melleus", "same")
+    runtime = SwimmerRuntime(validate(values), prepare_gait=held)
+    try:
+        assert runtime.prepared.provisional
+        level, message, values = runtime.diagnostics()
+        assert level == "warn" and "provisional, refining to 0.0001" in message
+        assert not values["converged"] and values["preparing"]
+        runtime.sim.advance(0.5)
+        release.set()
+        deadline = time.monotonic() + 60
+        while runtime.prepared.provisional and time.monotonic() < deadline:
+            runtime.step() if runtime.paused else runtime.tick()
+            time.sleep(0.01)
+        assert not runtime.prepared.provisional and runtime.prepared.result.accuracy.converged
+        assert runtime.sim.t >= 0.5 and runtime.gait_changes == 0
+        level, message, values = runtime.diagnostics()
+        assert values["converged"] and not values["preparing"], message
+        assert "provisional" not in message and "NOT CONVERGED" not in message
+    finally:
+        release.set()
+
+
+def test_a_start_up_solve_that_fails_raises_its_own_error():
+    def broken(config, progress, provisional):
+        raise OSError("disk gone")
+
+    with pytest.raises(OSError, match="disk gone"):
+        SwimmerRuntime(validate(defaults()), prepare_gait=broken)
+
+
+def test_a_provisional_gait_whose_refinement_fails_says_so_and_can_be_asked_again():
+    from superhelix_ros.model import ResolutionError
+
+    calls, release = [], threading.Event()
+
+    def failing(config, progress, provisional):
+        calls.append(config)
+
+        def offer(prepared):
+            provisional(prepared)
+            release.wait(60)  # fail only once the runtime runs the provisional gait
+            raise ResolutionError("the next resolution is out of bounds (test)")
+
+        return prepare(config, progress, offer)
+
+    values = defaults() | {"chirality": "same"} | preset_fields("culicoides_melleus", "same")
+    config = validate(values)
+    runtime = SwimmerRuntime(config, prepare_gait=failing)
+    assert runtime.prepared.provisional
+    release.set()
+    deadline = time.monotonic() + 30
+    while not runtime.gait_error and time.monotonic() < deadline:
+        runtime.tick()
+        time.sleep(0.01)
+    acc = runtime.prepared.result.accuracy
+    assert not runtime.prepared.provisional and "refinement failed" in acc.reason
+    level, message, _ = runtime.diagnostics()
+    assert level == "error" and "out of bounds (test)" in message
+    runtime.apply(config)  # the same parameters ask again
+    assert len(calls) == 2

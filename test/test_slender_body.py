@@ -20,6 +20,7 @@ from superhelix_ros.model import (
     swim,
 )
 from superhelix_ros.model.quadrature import Discretisation, legendre_table, log_eigenvalues
+from superhelix_ros.model.swimming import PERIOD, period_means, signals_of
 
 
 def spheroid_drag(length: float, eps: float) -> tuple[float, float]:
@@ -113,13 +114,30 @@ def test_thick_filament_converges_beyond_the_definiteness_limit():
     assert result.eta == pytest.approx(fine.eta, rel=1e-4)
 
 
-def test_a_gait_drifting_in_modes_beyond_the_limit_is_reported_unconverged():
-    """ε ≈ 0.0039 (limit 87 modes): beyond the limit this gait's Ũ drifts by ~1e-3 per 25 %
-    more modes while the truncations agree; the result says so instead of certifying it."""
+def test_a_gait_beyond_the_limit_with_strong_harmonics_is_certified_on_more_time_samples():
+    """ε ≈ 0.0039 (limit 88 modes). On 4 time samples its Ũ seemed to drift with M by ~5e-4;
+    that was aliasing of strong harmonics of the body twist. The certifier refines the time
+    samples and, compared on the samples levels share, the modes converge: the result agrees
+    with 400 modes, 100 panels and 32 samples (docs/model.md §3.6)."""
     gait = Gait.from_fields("same", R=7.12493, K=0.26966, r=0.0297888, N=2, a=0.398931, c=0)
-    acc = swim(gait).accuracy
-    assert not acc.converged and acc.modes > acc.tolerance
-    assert "definiteness limit" in acc.reason and "drifts" in acc.reason
+    result = swim(gait)
+    res = result.resolution
+    assert result.accuracy.converged and res.modes > definiteness_limit(gait.epsilon)
+    assert res.time_samples >= 16
+    solver = SbtSolver(gait.superhelix, Resolution(400, 100))
+    sols = [solver.solve(PERIOD * k / 32) for k in range(32)]
+    fine = period_means(signals_of(sols), solver.xi_par, solver.length0)
+    assert result.U_tilde == pytest.approx(fine.U_tilde, rel=1e-4)
+    assert result.eta == pytest.approx(fine.eta, rel=1e-4)
+
+
+def test_a_gait_whose_solution_does_not_settle_beyond_the_limit_is_reported_unconverged():
+    """ε ≈ 0.040, 44 times beyond its definiteness limit of 9 modes: the result changes by
+    more than itself from one resolution to the next and is reported, never certified."""
+    gait = Gait.from_fields("same", R=1, K=0.16, r=0.3, N=3, a=5, c=0)
+    acc = swim(gait, tol=1e-2).accuracy
+    assert not acc.converged and acc.modes > 1.0
+    assert "definiteness limit" in acc.reason and "does not converge in M" in acc.reason
 
 
 def test_a_quadrature_too_coarse_for_the_modes_is_refused_as_ill_conditioned(culicoides_same):
@@ -160,6 +178,61 @@ def test_graded_panels_reach_the_requested_end_width():
     widths = np.diff(d.breaks)
     assert widths[0] <= 0.05 and widths[-1] <= 0.05 and widths.max() == pytest.approx(10.0)
     assert d.weights.sum() == pytest.approx(100.0)
+
+
+def test_chebyshev_panels_follow_the_cosine_and_keep_the_end_grading():
+    d = Discretisation.build(100.0, 10, 12, 0.05, chebyshev=True)
+    widths = np.diff(d.breaks)
+    assert widths[0] <= 0.05 and widths[-1] <= 0.05
+    assert np.allclose(widths, widths[::-1])  # symmetric about the middle
+    mid = 100.0 * (np.cos(np.pi * 4 / 10) - np.cos(np.pi * 5 / 10)) / 2
+    assert widths.max() == pytest.approx(mid)  # the widest panels are the central ones
+    assert d.weights.sum() == pytest.approx(100.0)
+
+
+def test_chebyshev_panels_keep_high_modes_well_conditioned_where_equal_panels_do_not():
+    """Tenebrio (same) at 300 modes on 38 panels (1.5 nodes per mode): Chebyshev panels give
+    nearly the reciprocal condition number of a quadrature twice as fine, equal panels a
+    system four orders of magnitude closer to singular (docs/model.md §3.5)."""
+    gait = Gait.from_preset("tenebrio_molitor", "same")
+    modes, panels = 300, 38
+
+    def solve(panels: int, chebyshev: bool):
+        solver = SbtSolver(gait.superhelix, Resolution(modes, panels))
+        lp = solver.curve.param_length
+        solver.disc = Discretisation.build(lp, panels, 12, 64 * lp / modes**2, chebyshev)
+        return solver.solve(0.0)
+
+    fine = solve(2 * panels, True)
+    cheb, equal = solve(panels, True), solve(panels, False)
+    assert cheb.rcond > 0.3 * fine.rcond and equal.rcond < 1e-3 * fine.rcond
+    assert abs(cheb.U[2] / fine.U[2] - 1) < 1e-5
+    assert abs(cheb.U[2] / fine.U[2] - 1) < abs(equal.U[2] / fine.U[2] - 1)
+
+
+def test_one_block_factorisation_solves_every_leading_block():
+    from superhelix_ros.model.blocklu import LeadingBlockLU
+
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(60, 60)) + 8 * np.eye(60)
+    b = rng.normal(size=(60, 7))
+    lu = LeadingBlockLU(A, [60, 30, 45])
+    for n in (30, 45, 60):
+        exact = np.linalg.solve(A[:n, :n], b[:n])
+        assert np.allclose(lu.solve(n, b[:n]), exact, rtol=1e-12, atol=1e-12)
+        inverse = np.linalg.inv(A[:n, :n])
+        true = 1 / (np.abs(A[:n, :n]).sum(0).max() * np.abs(inverse).sum(0).max())
+        assert 0.999999 * true <= lu.rcond(n) <= 3 * true  # the norm estimate is a lower bound
+
+
+def test_a_singular_leading_block_has_zero_reciprocal_condition_number():
+    from superhelix_ros.model.blocklu import LeadingBlockLU
+
+    A = np.eye(6)
+    A[3:, 3:] = 0.0
+    with np.errstate(all="ignore"), pytest.warns(Warning):
+        lu = LeadingBlockLU(A, [3, 6])
+    assert lu.rcond(3) == pytest.approx(1.0) and lu.rcond(6) == 0.0
 
 
 @pytest.mark.parametrize("model", ["sbt", "rft"])

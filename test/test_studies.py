@@ -108,17 +108,19 @@ def test_sigkill_mid_sweep_keeps_every_finished_row_and_the_rerun_completes_it(t
 
 def test_invalid_gait_point_is_a_failed_row_and_the_rest_complete(tmp_path, capsys):
     out = tmp_path / "bad.csv"
-    code = cli.main(["sweep", "--grid", "a=0.28,5", "--grid", "R=1,2", "--set", "K=0.16",
+    # a = 5 at R = 1 is eps = 0.040, 44 times its definiteness limit: the solution does not
+    # converge in M (at R = 2, eps = 0.033, it does, to 1.4e-4)
+    code = cli.main(["sweep", "--grid", "a=0.28,5", "--set", "R=1", "--set", "K=0.16",
                      "--set", "r=0.3", "--set", "N=3", "--out", str(out), "--workers", "1",
                      "--tol", "1e-2"])
     assert code == 1  # a sweep with points short of the tolerance says so in its exit status
     rows = read_rows(out)[0]
     short = [r for r in rows if r["status"] == "unconverged"]
-    assert len(rows) == 4 and len(short) == 2
+    assert len(rows) == 2 and len(short) == 1
     assert all(r["a"] == 5.0 and "definiteness limit" in r["error"] and r["converged"] is False
                for r in short)
     out_text, err_text = capsys.readouterr()
-    assert "2 not converged" in out_text and err_text.count("not converged: same sbt") == 2
+    assert "1 not converged" in out_text and err_text.count("not converged: same sbt") == 1
     assert [c for c in COLUMNS if c not in rows[0]] == []
 
 

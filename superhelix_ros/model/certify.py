@@ -9,9 +9,10 @@ of Ũ and η (the larger) when only that direction is coarsened or refined:
   nodes, the largest change counting (the modes converge in steps and with overshoot, so one
   close truncation can agree on a plateau). A truncated system is the leading block of the
   assembled one, so each costs one more LU per time sample and no assembly.
-- **panels**: the quadrature coarsened to ``COARSE_PANELS`` × the panels, same modes (one
-  more assembly at 0.85² of the cost). A coarse quadrature so short that its system is
-  ill-conditioned counts as an infinite change (the panels are refined).
+- **panels**: the quadrature coarsened to ``COARSE_PANELS`` × the panels, same modes, on
+  ``PANEL_SAMPLES`` × the time samples (every other one: the quadrature error varies slowly
+  over the period and a coarse solve costs nearly a fine one). A coarse quadrature so short
+  that its system is ill-conditioned counts as an infinite change (the panels are refined).
 - **time**: the period sampled at 2n instead of n times (the n samples are reused), on a
   cheaper probe resolution (``PROBE`` × modes and panels) when the probe agrees with the
   result to ``PROBE_AGREEMENT``, else on the result's own resolution.
@@ -55,11 +56,16 @@ __all__ = ["swim", "COARSE_MODES", "COARSE_PANELS", "MAX_LEVELS"]
 
 COARSE_MODES = (0.85, 0.7)
 COARSE_PANELS = 0.85
+PANEL_SAMPLES = 0.5
 REFINE_MODES = 1.25
+MAX_JUMP = 1.28
+JUMP_GAIN = 0.12
 REFINE_PANELS = 1.4
-PROBE = 0.6
+PROBE = 0.5
 PROBE_AGREEMENT = 0.1
 MAX_LEVELS = 10
+#: A level within this tolerance is offered to ``swim(provisional=…)`` while refining on.
+PROVISIONAL_TOLERANCE = 1e-2
 #: Velocities below this fraction of the instantaneous body speed count as zero (a gait that
 #: does not swim has no relative error).
 SPEED_FLOOR = 1e-9
@@ -120,10 +126,15 @@ class _Certifier:
         return max(relative_change(a.U_tilde, b.U_tilde, floor),
                    relative_change(a.eta, b.eta, eta_floor))
 
-    def estimate(self, res: Resolution, skip: frozenset[str], early: bool
+    def estimate(self, res: Resolution, skip: frozenset[str], early: bool,
+                 previous: tuple[PeriodMeans, int] | None = None
                  ) -> tuple[Resolution, PeriodMeans, dict[str, float | None], float]:
         """Result and error components at ``res``; with ``early`` stop at the first component
-        above the tolerance that may be refined (not in ``skip``), leaving the rest None."""
+        above the tolerance that may be refined (not in ``skip``), leaving the rest None.
+        Beyond the definiteness limit (modes refined), the modes component also counts the
+        change from ``previous`` (the means and time samples of the last level with fewer
+        modes; infinite without one), on those time samples: a solution may drift slowly with
+        M while its truncations agree."""
         n = res.time_samples
         level = self.level(res)
         fine = level.means(n, 0, self.progress)
@@ -134,19 +145,46 @@ class _Certifier:
         if level.truncations:
             comps["modes"] = max(self.change(fine, level.means(n, k, self.progress), speed)
                                  for k in range(1, len(level.truncations) + 1))
+            if res.modes > self.limit and "modes" not in skip:
+                drift = math.inf
+                if previous is not None:  # compared on the time samples they share
+                    before, samples = previous
+                    drift = self.change(level.means(samples, 0, None), before, 0.0)
+                comps["modes"] = max(comps["modes"], drift)
             if early and "modes" not in skip and comps["modes"] > self.tol:
                 return res, fine, comps, rcond
-        coarse = replace(res, panels=max(1, int(COARSE_PANELS * res.panels)))
-        if coarse.panels < res.panels:
-            try:
-                other = self.level(coarse, truncate=False).means(n, 0, self.progress)
-                comps["panels"] = self.change(fine, other, speed)
-            except ResolutionError:
-                comps["panels"] = math.inf
-            if early and "panels" not in skip and comps["panels"] > self.tol:
-                return res, fine, comps, rcond
+        comps["panels"] = self.panels_change(level, res, speed)
+        if res.modes > self.limit and comps["panels"] is not None and "panels" not in skip:
+            # beyond the limit the system is less well conditioned and a quadrature error is
+            # amplified: coarsening alone can agree by chance, so also refine (×REFINE_PANELS)
+            comps["panels"] = max(comps["panels"],
+                                  self.panels_change(level, res, speed, REFINE_PANELS) or 0.0)
+        if early and "panels" not in skip and (comps["panels"] or 0.0) > self.tol:
+            return res, fine, comps, rcond
         res, fine, comps["time"] = self.time_change(res, fine, speed, "time" in skip)
         return res, fine, comps, rcond
+
+    def panels_change(self, level: _Level, res: Resolution, speed: float,
+                      factor: float = COARSE_PANELS) -> float | None:
+        """The change when the panels of ``res`` are scaled by ``factor`` (default coarsened to
+        ``COARSE_PANELS`` ×; same modes), on every other time sample (``PANEL_SAMPLES`` × an
+        even n, reused from ``level``: the quadrature error varies slowly over the period, and
+        the other solves cost as much as the result's); infinite when that system is too
+        ill-conditioned to solve, None when there is no other quadrature within the bounds."""
+        panels = max(1, int(factor * res.panels)) if factor < 1 else math.ceil(factor * res.panels)
+        try:
+            coarse = replace(res, panels=panels)
+        except ResolutionError:
+            return None
+        if coarse.panels == res.panels:
+            return None
+        n = res.time_samples
+        n = round(PANEL_SAMPLES * n) if n % 2 == 0 else n  # a subset of the result's samples
+        try:
+            other = self.level(coarse, truncate=False).means(n, 0, self.progress)
+        except ResolutionError:
+            return math.inf
+        return self.change(level.means(n, 0, None), other, speed)
 
     def time_change(self, res: Resolution, fine: PeriodMeans, speed: float, fixed: bool
                     ) -> tuple[Resolution, PeriodMeans, float]:
@@ -170,14 +208,27 @@ class _Certifier:
         return replace(res, time_samples=2 * n), double, self.change(double, fine, speed)
 
 
-def _refined(res: Resolution, direction: str, minor_waves: float) -> Resolution:
-    """The next resolution in one direction: modes ×REFINE_MODES with the panels of
-    :func:`~.resolution.panels_for` (at least REFINE_MODES × the panels), panels
-    ×REFINE_PANELS, or twice the time samples. ResolutionError beyond the bounds of
-    :class:`~.resolution.Resolution`."""
+def _coarser_modes(history: list[dict], modes: int) -> tuple[PeriodMeans, int] | None:
+    """The result and time samples of the last level with fewer modes than ``modes`` (None if
+    there is none): what a drift in M is measured against."""
+    for entry in reversed(history):
+        if entry["resolution"]["modes"] < modes:
+            return entry["means"], entry["resolution"]["time_samples"]
+    return None
+
+
+def _refined(res: Resolution, direction: str, minor_waves: float, excess: float) -> Resolution:
+    """The next resolution in one direction: modes ×REFINE_MODES × ``min(MAX_JUMP, 1 +
+    JUMP_GAIN · log10(excess))`` for a modes change ``excess`` × the tolerance (the modes
+    converge algebraically near the ends, so a change 100× too large needs about 1.5× the
+    modes, one 2× too large about 1.3×), with the panels of :func:`~.resolution.panels_for`
+    (at least as many more as modes); panels ×REFINE_PANELS; or twice the time samples.
+    ResolutionError beyond the bounds of :class:`~.resolution.Resolution`."""
     if direction == "modes":
-        modes = math.ceil(REFINE_MODES * res.modes)
-        panels = max(panels_for(modes, minor_waves), math.ceil(REFINE_MODES * res.panels))
+        jump = min(MAX_JUMP, 1.0 + JUMP_GAIN * math.log10(max(1.0, excess)))
+        factor = REFINE_MODES * jump
+        modes = math.ceil(factor * res.modes)
+        panels = max(panels_for(modes, minor_waves), math.ceil(factor * res.panels))
         return Resolution(modes, panels, res.order, res.time_samples)
     if direction == "panels":
         return replace(res, panels=math.ceil(REFINE_PANELS * res.panels))
@@ -186,7 +237,8 @@ def _refined(res: Resolution, direction: str, minor_waves: float) -> Resolution:
 
 def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None,
          modes: int | None = None, panels: int | None = None, time_samples: int | None = None,
-         tol: float = TOLERANCE, progress: Progress | None = None) -> SwimResult:
+         tol: float = TOLERANCE, progress: Progress | None = None,
+         provisional: Callable[[SwimResult], None] | None = None) -> SwimResult:
     """Mean swimming of a gait (docs/model.md §4) certified to the relative tolerance ``tol``
     in Ũ and η (docs/model.md §3): the c = 0 period sampled and solved, the lab screw ``g_T``
     integrated with Magnus steps, its exact long-time mean velocity, ``η = ξ∥ L Ũ² / ⟨P⟩``, and
@@ -194,7 +246,10 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
 
     ``resolution`` fixes all three directions; ``modes``, ``panels``, ``time_samples`` fix one
     each; the others are refined until the estimate is at most ``tol``. ``progress`` is called
-    with a short note after every solve.
+    with a short note after every solve. ``provisional`` is called once, with the result of
+    the first level whose known components are within :data:`PROVISIONAL_TOLERANCE` when that
+    level is not yet the answer (its accuracy gives the reason "provisional, refining to …";
+    nothing is solved twice).
     """
     if not (isinstance(tol, float | int) and 1e-12 <= tol <= 0.5):
         raise ResolutionError(f"tolerance = {tol!r} is out of range: allowed 1e-12 <= "
@@ -215,59 +270,71 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     reason = None
     for count in range(1, MAX_LEVELS + 1):
         try:
-            res, means, comps, rcond = cert.estimate(res, fixed, early=True)
+            previous = _coarser_modes(history, res.modes)
+            res, means, comps, rcond = cert.estimate(res, fixed, early=True, previous=previous)
         except ResolutionError:
             if "panels" in fixed or count == MAX_LEVELS:
                 raise
             res = replace(res, panels=math.ceil(REFINE_PANELS * res.panels))  # short quadrature
             continue
-        if res.modes > cert.limit and comps["modes"] is not None and "modes" not in fixed:
-            # beyond the definiteness limit a solution may drift slowly with M while its
-            # truncations agree: the change from the previous level counts too
-            prev = history[-1]["means"] if history else None
-            drift = math.inf if prev is None else cert.change(means, prev, 0.0)
-            comps["modes"] = max(comps["modes"], drift)
         history.append({"resolution": res.as_dict(), **comps, "rcond": rcond, "means": means})
         todo = [k for k in ("modes", "panels", "time")
                 if comps[k] is not None and comps[k] > tol]
         if not todo:
             break
-        if (len(history) >= 3 and history[-3]["resolution"]["modes"] > cert.limit
-                and history[-1]["modes"] >= 0.5 * history[-3]["modes"] > tol):
-            reason = (f"the solution drifts with M instead of converging; {res.modes} modes are "
-                      f"beyond the definiteness limit {cert.limit} at eps = "
-                      f"{gait.epsilon:.3g}, where this gait does not converge in M")
+        wild = len(history) >= 2 and res.modes > cert.limit and any(  # inf: a short quadrature
+            v is not None and (math.isnan(v) or math.isfinite(v) and v > 1.0)
+            for v in comps.values())
+        if wild or (len(history) >= 3 and history[-3]["resolution"]["modes"] > cert.limit
+                    and history[-1]["modes"] >= 0.5 * history[-3]["modes"] > tol):
+            how = ("changes by more than itself between resolutions" if wild
+                   else "drifts with M instead of converging")
+            reason = (f"the solution {how}; {res.modes} modes are beyond the definiteness "
+                      f"limit {cert.limit} at eps = {gait.epsilon:.3g}, where this gait does "
+                      "not converge in M")
             break
         free = [k for k in todo if k not in fixed]
         if not free:
             reason = f"{', '.join(todo)} fixed by the caller"
             break
         direction = free[0]
-        if (direction == "modes" and len(history) > 1 and history[-2]["modes"] is not None
-                and comps["modes"] > history[-2]["modes"]):
-            direction = "panels"  # more modes made it worse: the quadrature is short
         try:
-            res = _refined(res, direction, gait.minor_waves)
+            following = _refined(res, direction, gait.minor_waves, (comps[direction] or tol) / tol)
         except ResolutionError as err:
             reason = f"the next resolution is out of bounds ({err})"
             break
+        if provisional is not None and all(v is None or v <= PROVISIONAL_TOLERANCE
+                                           for v in comps.values()):
+            unknown = [k for k, v in comps.items() if v is None]
+            note = (f"provisional, refining to {tol:g}"
+                    + (f" ({', '.join(unknown)} not yet estimated)" if unknown else ""))
+            accuracy = Accuracy(float(tol), comps["modes"], comps["panels"], comps["time"],
+                                levels=len(history), adaptive=True, reason=note)
+            provisional(_result(gait, model, cert.level(res), res, means, accuracy, start))
+            provisional = None
+        res = following
     else:
         reason = f"not reached within {MAX_LEVELS} resolutions"
     if reason is not None and any(v is None for v in comps.values()):
-        last = history[-1]["modes"] if history else None
-        res, means, comps, rcond = cert.estimate(res, fixed, early=False)
-        if last is not None and comps["modes"] is not None:
-            comps["modes"] = max(comps["modes"], last)
-    level = cert.level(res)
-    signals = signals_of([s[0] for s in level.solutions(res.time_samples, None)])
+        last_modes = history[-1]["modes"] if history else None
+        previous = _coarser_modes(history, res.modes)
+        res, means, comps, rcond = cert.estimate(res, fixed, early=False, previous=previous)
+        if last_modes is not None and comps["modes"] is not None:
+            comps["modes"] = max(comps["modes"], last_modes)
     if reason is not None:
         reason = f"{reason} (best at modes {res.modes}, panels {res.panels}, " \
                  f"time samples {res.time_samples})"
-    for entry in history:
-        entry.pop("means")
     accuracy = Accuracy(float(tol), comps["modes"], comps["panels"], comps["time"],
                         levels=len(history), adaptive=len(fixed) < 3, reason=reason,
-                        history=tuple(history))
+                        history=tuple({k: v for k, v in e.items() if k != "means"}
+                                      for e in history))
+    return _result(gait, model, cert.level(res), res, means, accuracy, start)
+
+
+def _result(gait: Gait, model: str, level: _Level, res: Resolution, means: PeriodMeans,
+            accuracy: Accuracy, start: float) -> SwimResult:
+    """The SwimResult of ``level``'s solutions at ``res.time_samples`` and their means."""
+    signals = signals_of([s[0] for s in level.solutions(res.time_samples, None)])
     solver = level.solver
     return SwimResult(gait, model, means.U_mean, means.U_tilde, float(means.U_mean[2]),
                       body_mean_velocity(gait, signals), means.eta, means.power,

@@ -99,8 +99,8 @@ class FilamentSolver(ABC):
         self.xi_par, self.xi_perp = drag_coefficients(self.c0)
         lp = curve.param_length
         self.disc = Discretisation.build(
-            lp, resolution.panels, resolution.order, GRADING * lp / max(resolution.modes, 4) ** 2
-        )
+            lp, resolution.panels, resolution.order, GRADING * lp / max(resolution.modes, 4) ** 2,
+            chebyshev=True)
 
     def snapshot(self, t: float) -> Snapshot:
         """The centreline on the shared nodes at time t."""

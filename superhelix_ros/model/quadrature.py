@@ -50,13 +50,25 @@ def log_eigenvalues(modes: int) -> np.ndarray:
     return 2.0 * harmonic[n]
 
 
-def graded_breaks(length: float, panels: int, min_width: float) -> np.ndarray:
-    """Panel break points on ``[0, length]``: ``panels`` equal panels, the two end panels halved
-    repeatedly (geometric grading, ratio 1/2) until the smallest is at most ``min_width``."""
-    h = length / panels
+def graded_breaks(length: float, panels: int, min_width: float, chebyshev: bool = False
+                  ) -> np.ndarray:
+    """Panel break points on ``[0, length]``: ``panels`` equal panels, or with ``chebyshev``
+    panels at the Chebyshev–Lobatto points ``(1 - cos(πk/panels)) length / 2``; then the two end
+    panels are halved repeatedly (geometric grading, ratio 1/2) until the smallest is at most
+    ``min_width``.
+
+    Chebyshev spacing follows the zeros of the Legendre modes: ``P_n(cos θ)`` oscillates
+    uniformly in θ, so panels equal in θ hold the same number of its oscillations each, where
+    the end panel of equal panels holds about ``(2/π)√panels`` times the average number of its
+    zeros (docs/model.md §3).
+    """
+    k = np.arange(panels + 1)
+    unit = 0.5 * (1.0 - np.cos(np.pi * k / panels)) if chebyshev else k / panels
+    unit[0], unit[-1] = 0.0, 1.0
+    h = length * unit[1]
     levels = max(0, int(np.ceil(np.log2(h / min_width)))) if min_width < h else 0
     inner = h * 0.5 ** np.arange(1, levels + 1)
-    breaks = np.concatenate([[0.0], inner, h * np.arange(1, panels), length - inner, [length]])
+    breaks = np.concatenate([length * unit, inner, length - inner])
     return np.unique(breaks)
 
 
@@ -113,9 +125,10 @@ class Discretisation:
     split_weights: np.ndarray
 
     @classmethod
-    def build(cls, length: float, panels: int, order: int, min_width: float) -> Discretisation:
+    def build(cls, length: float, panels: int, order: int, min_width: float,
+              chebyshev: bool = False) -> Discretisation:
         """Graded composite rule: see :func:`graded_breaks`."""
-        breaks = graded_breaks(length, panels, min_width)
+        breaks = graded_breaks(length, panels, min_width, chebyshev)
         u, w, _, us, ws, _, _ = _reference_rules(order)
         lo, hi = breaks[:-1], breaks[1:]
         half = (hi - lo) / 2.0

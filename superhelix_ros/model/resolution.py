@@ -27,9 +27,10 @@ MODES_BASE = 25
 MODES_PER_WAVE = 4.5
 STEEPNESS_GAIN = 0.08
 #: Quadrature: at least ``PANELS_PER_WAVE`` panels per minor wave and ``NODES_PER_MODE`` nodes
-#: per Legendre mode, each panel of ``PANEL_ORDER`` Gauss nodes.
+#: per Legendre mode, each panel of ``PANEL_ORDER`` Gauss nodes, the panels at Chebyshev points
+#: (:func:`~.quadrature.graded_breaks`).
 PANELS_PER_WAVE = 1.0
-NODES_PER_MODE = 2.5
+NODES_PER_MODE = 1.5
 PANEL_ORDER = 12
 MIN_PANELS = 6
 #: End grading: the smallest end panel is ``GRADING · L'/M²`` wide.
@@ -39,11 +40,12 @@ TIME_SAMPLES = 4
 #: The definiteness limit is searched up to this many modes (ε below about 1e-270): far more
 #: than any resolution that fits in memory, so a larger limit changes nothing.
 MAX_LIMIT = 1 << 20
-#: A Galerkin system whose reciprocal condition number (1-norm, LAPACK ``gecon``) is below this
-#: cannot carry a relative tolerance of 1e-4 in double precision: the solve is refused.
+#: A Galerkin system whose reciprocal condition number (1-norm, Hager's estimate as in LAPACK
+#: ``gecon``) is below this cannot carry a relative tolerance of 1e-4 in double precision: the
+#: solve is refused.
 RCOND_MIN = 1e-11
 #: Largest number of modes any resolution may have: the kernel blocks of one solve then stay
-#: under about 0.5 GB (7·Q·M doubles with Q ≈ 2M nodes, plus the 3M × 3M matrix).
+#: under about 0.5 GB (7·Q·M doubles with Q ≈ 1.5M nodes, plus the 3M × 3M matrix).
 MAX_MODES = 1500
 #: Largest number of quadrature nodes.
 MAX_NODES = 6000
@@ -51,7 +53,7 @@ MAX_NODES = 6000
 
 @dataclass(frozen=True)
 class Resolution:
-    """Modes M (Legendre polynomials per force component), ``panels`` equal quadrature panels
+    """Modes M (Legendre polynomials per force component), ``panels`` Chebyshev-spaced panels
     before end grading, ``order`` Gauss nodes per panel, ``time_samples`` per period."""
 
     modes: int

@@ -12,8 +12,8 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import lapack, lu_factor, lu_solve
 
+from .blocklu import LeadingBlockLU
 from .errors import ResolutionError
 from .filament import FilamentSolver, ForceOperator, Snapshot
 from .quadrature import legendre_table, log_eigenvalues
@@ -48,13 +48,13 @@ class SbtSolver(FilamentSolver):
         q = d.size
         P = legendre_table(2.0 * snap.s / snap.L - 1.0, M)
         Pw = P * snap.w[:, None]
-        # far field on the shared nodes (pairs in different panels): the δ kernel
-        # 1/|R| - 1/|Δs| and the six kernels R_a R_b/|R|³ - t_a t_b/|Δs| (t at the row node)
+        # H[c, i, n] = ∫ G_c(s_i, s~) P_n(s~) ds~ for the δ kernel (c = 0) and the six pair
+        # kernels, row by row, then contracted with Pw once: on the shared nodes of the other
+        # panels the δ kernel 1/|R| - 1/|Δs| and the pair kernels R_a R_b/|R|³ - t_a t_b/|Δs|
+        # (t at the row node); on the own panel the remainder on the split rules; and the local
+        # terms (c0 + 2 - L_n) P_n (δ) and (c0 - 2 - L_n) t_a t_b P_n (pairs)
         H = np.empty((7, q, M))
-        # row-local 6-component densities B[i, pair, n], contracted with Pw once at the end:
-        # the own-panel remainder kernel and the local term (c0 - 2 - L_n) t_a t_b P_n
-        B = np.empty((q, 6, M))
-        tt = np.stack([snap.tangent[:, a] * snap.tangent[:, b] for a, b in _PAIRS], axis=1)
+        tt = np.stack([snap.tangent[:, a] * snap.tangent[:, b] for a, b in _PAIRS])
         Z = (self.c0 - 2.0 - self._Ln)[None, :] * P
         block = max(1, _BLOCK_ELEMENTS // (7 * q))
         for lo in range(0, q, block):
@@ -70,25 +70,22 @@ class SbtSolver(FilamentSolver):
             np.subtract(inv, invs, out=kern[0])
             for k, (a, b) in enumerate(_PAIRS, start=1):
                 np.multiply(comp[a] * inv3, comp[b], out=kern[k])
-                kern[k] -= tt[rows, k - 1, None] * invs
+                kern[k] -= tt[k - 1, rows, None] * invs
             H[:, rows] = (kern.reshape(-1, q) @ Pw).reshape(7, -1, M)
-            B[rows] = self._local_block(snap, rows, P)
-            B[rows] += tt[rows, :, None] * Z[rows, None, :]
-        far = Pw.T[None] @ H
-        S = (Pw.T @ B.reshape(q, 6 * M)).reshape(M, 6, M)
-        delta = far[0] + Pw.T @ ((self.c0 + 2.0 - self._Ln)[None, :] * P)
+            H[0, rows] += (self.c0 + 2.0 - self._Ln)[None, :] * P[rows]
+            H[1:, rows] += self._local_block(snap, rows, P) + tt[:, rows, None] * Z[None, rows]
+        G = Pw.T[None] @ H
         A = np.zeros((M, 3, M, 3))
         for a in range(3):
-            A[:, a, :, a] += delta
-        for k, (a, b) in enumerate(_PAIRS):
-            block_ab = far[k + 1] + S[:, k]
-            A[:, a, :, b] += block_ab
+            A[:, a, :, a] += G[0]
+        for k, (a, b) in enumerate(_PAIRS, start=1):
+            A[:, a, :, b] += G[k]
             if a != b:
-                A[:, b, :, a] += block_ab
+                A[:, b, :, a] += G[k]
         return A.reshape(3 * M, 3 * M), P
 
     def _local_block(self, snap: Snapshot, rows: slice, P: np.ndarray) -> np.ndarray:
-        """Own-panel part of the remainder kernel on the split rules, as ``B[i, pair, n]`` =
+        """Own-panel part of the remainder kernel on the split rules, as ``B[pair, i, n]`` =
         ``∫_{own panel} G_pair(s_i, s~) P_n(s~) ds~`` (f interpolated from the panel's nodes)."""
         d = self.disc
         M = self.resolution.modes
@@ -111,22 +108,20 @@ class SbtSolver(FilamentSolver):
         # f on the split nodes from its values on the panel's own nodes (degree p - 1)
         W = Gw @ d.split_interpolation(rows)  # (i, pair, j)
         Pp = P.reshape(-1, d.order, M)[d.panel[rows]]
-        return W @ Pp
+        return (W @ Pp).transpose(1, 0, 2)
 
     def force_operators(self, snap: Snapshot, modes: Sequence[int]) -> list[ForceOperator]:
         """``v ↦ f``: project v on the first m test functions, solve the leading 3m × 3m block
-        of the Galerkin system, evaluate f, for each m in ``modes``. Raises ResolutionError
-        when a system's reciprocal condition number is below :data:`RCOND_MIN`."""
+        of the Galerkin system, evaluate f, for each m in ``modes`` (one
+        :class:`~.blocklu.LeadingBlockLU` for all). Raises ResolutionError when a system's
+        reciprocal condition number is below :data:`RCOND_MIN`."""
         full, P = self.galerkin_matrix(snap)
-        M = self.resolution.modes
-        blocks = full.reshape(M, 3, M, 3)
-        return [self._operator(blocks[:m, :, :m].reshape(3 * m, 3 * m), P[:, :m], snap.w)
-                for m in modes]
+        lu = LeadingBlockLU(full, [3 * m for m in modes])
+        return [self._operator(lu, m, P[:, :m], snap.w) for m in modes]
 
-    def _operator(self, A: np.ndarray, P: np.ndarray, w: np.ndarray) -> ForceOperator:
-        m = P.shape[1]
-        lu = lu_factor(A)
-        rcond = float(lapack.dgecon(lu[0], np.abs(A).sum(axis=0).max(), norm="1")[0])
+    def _operator(self, lu: LeadingBlockLU, m: int, P: np.ndarray, w: np.ndarray
+                  ) -> ForceOperator:
+        rcond = lu.rcond(3 * m)
         if not rcond >= RCOND_MIN:
             raise ResolutionError(
                 f"the Galerkin system with {m} modes is ill-conditioned at eps = "
@@ -138,7 +133,7 @@ class SbtSolver(FilamentSolver):
         def force(v: np.ndarray) -> np.ndarray:
             k = v.shape[2]
             rhs = (Pw.T @ v.reshape(-1, 3 * k)).reshape(3 * m, k)
-            coef = -8.0 * math.pi * lu_solve(lu, rhs)
+            coef = -8.0 * math.pi * lu.solve(3 * m, rhs)
             return (P @ coef.reshape(m, 3 * k)).reshape(-1, 3, k)
 
         return force, rcond

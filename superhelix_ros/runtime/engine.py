@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -39,17 +39,37 @@ class Flagellum:
 
 class PreparedGait:
     """A gait ready to run: its :class:`SwimResult` (mean velocity, efficiency, body signals),
-    the fixed-cost :class:`Swimmer`, and interpolants of the force density on the nodes."""
+    the fixed-cost :class:`Swimmer`, and interpolants of the force density on the nodes;
+    ``provisional`` while a finer solve of the same configuration is still running."""
 
-    def __init__(self, config: SwimmerConfig, result: SwimResult) -> None:
+    def __init__(self, config: SwimmerConfig, result: SwimResult, provisional: bool = False
+                 ) -> None:
         self.config = config
         self.result = result
+        #: True for a gait offered while its solve refines on to the requested tolerance
+        self.provisional = provisional
+        #: why the refinement of a provisional gait failed ('' if it did not)
+        self.refinement_error = ""
         self.scales: Scales = config.scales
         self.swimmer = Swimmer(config.gait, result.signals)
         self.solver = result.solver
         n = result.signals.f.shape[1]
         self._force = TrigInterpolant(result.signals.f.reshape(len(result.signals.t), n * 3))
         self.prepare_time = result.wall_time
+
+    def refinement_failed(self, error: str) -> None:
+        """A provisional gait whose certified solve failed: no longer provisional, and its
+        accuracy gives the failure as the reason."""
+        self.provisional = False
+        self.refinement_error = error
+        acc = replace(self.result.accuracy, reason=f"refinement failed ({error})")
+        self.result = replace(self.result, accuracy=acc)
+
+    @property
+    def settled(self) -> bool:
+        """Neither provisional nor a provisional gait whose refinement failed: asking for its
+        configuration again would solve nothing new."""
+        return not (self.provisional or self.refinement_error)
 
     @property
     def gait(self):
@@ -99,12 +119,20 @@ class PreparedGait:
                 self.scales.to_si_force_density(f, viscosity))
 
 
-def prepare(config: SwimmerConfig, progress: Callable[[str], None] | None = None
-            ) -> PreparedGait:
+def prepare(config: SwimmerConfig, progress: Callable[[str], None] | None = None,
+            provisional: Callable[[PreparedGait], None] | None = None) -> PreparedGait:
     """Solve the gait's period, certified to the requested tolerance (the expensive part) and
-    wrap it; ``progress`` is called with a note after every solve (docs/model.md §3)."""
+    wrap it; ``progress`` is called with a note after every solve, ``provisional`` once with
+    a gait good to 1e-2 while the solve refines on (docs/model.md §3.7, docs/ros.md)."""
     start = time.perf_counter()
+
+    def offer(result: SwimResult) -> None:
+        early = PreparedGait(config, result, provisional=True)
+        early.prepare_time = time.perf_counter() - start
+        provisional(early)
+
     result = swim(config.gait, model=config.model, progress=progress,
+                  provisional=None if provisional is None else offer,
                   **config.resolution.swim_options())
     prepared = PreparedGait(config, result)
     prepared.prepare_time = time.perf_counter() - start

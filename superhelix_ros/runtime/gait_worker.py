@@ -1,6 +1,8 @@
 """Gait changes off the publishing path: a period solve on a worker thread, the newest
 request wins (an older result is dropped, a request not yet started is never solved, and a
-solve in progress stops at its next time sample once a newer request arrives)."""
+solve in progress stops at its next time sample once a newer request arrives). A solve first
+offers a provisional gait (good to 1e-2) and goes on to the requested tolerance: both are
+delivered, the provisional one as soon as it exists."""
 
 from __future__ import annotations
 
@@ -24,13 +26,16 @@ class _Superseded(Exception):
 
 @dataclass(frozen=True)
 class GaitChange:
-    """The outcome of one request: the prepared gait (None on failure), the error text, and
-    the latency from request to result (s)."""
+    """The outcome of one request: the prepared gait (None on failure), the error text, the
+    latency from request to result (s), ``provisional`` for the early gait of a solve still
+    refining, and the exception of a failure."""
 
     config: SwimmerConfig
     prepared: PreparedGait | None
     error: str
     latency: float
+    provisional: bool = False
+    exception: BaseException | None = None
 
 
 class GaitWorker:
@@ -44,6 +49,7 @@ class GaitWorker:
         self._now = now
         self._note = note
         self._lock = threading.Lock()
+        self._arrived = threading.Condition(self._lock)
         self._solving = threading.Lock()
         self._generation = 0
         self._done: GaitChange | None = None
@@ -65,12 +71,25 @@ class GaitWorker:
             self._done, self.pending = None, None
 
     def take(self) -> GaitChange | None:
-        """The newest finished change, once (None if there is none)."""
+        """The newest finished change, once (None if there is none); a provisional change
+        leaves its request pending."""
         with self._lock:
             done, self._done = self._done, None
-            if done is not None:
+            if done is not None and not done.provisional:
                 self.pending = None
             return done
+
+    def wait(self, timeout: float | None = None) -> GaitChange | None:
+        """Block until a change (provisional or final) is ready, then :meth:`take` it."""
+        with self._arrived:
+            self._arrived.wait_for(lambda: self._done is not None, timeout)
+        return self.take()
+
+    def _deliver(self, generation: int, change: GaitChange) -> None:
+        with self._lock:
+            if generation == self._generation:
+                self._done = change
+                self._arrived.notify_all()
 
     def _current(self, generation: int) -> bool:
         with self._lock:
@@ -86,13 +105,20 @@ class GaitWorker:
                 if self._note is not None:
                     self._note(config, text)
 
+            def offer(prepared: PreparedGait) -> None:
+                if not self._current(generation):
+                    raise _Superseded
+                self._deliver(generation, GaitChange(config, prepared, "",
+                                                     self._now() - requested, True))
+
+            failure = None
             try:
-                prepared, error = self._prepare(config, progress), ""
+                prepared, error = self._prepare(config, progress, offer), ""
             except _Superseded:
                 return
             except (SuperhelixError, ArithmeticError, MemoryError, np.linalg.LinAlgError) as err:
-                prepared, error = None, f"{type(err).__name__}: {err}"
-            change = GaitChange(config, prepared, error, self._now() - requested)
-            with self._lock:
-                if generation == self._generation:
-                    self._done = change
+                prepared, error, failure = None, f"{type(err).__name__}: {err}", err
+            except Exception as err:  # anything else still ends the request, with its type
+                prepared, error, failure = None, f"{type(err).__name__}: {err}", err
+            self._deliver(generation, GaitChange(config, prepared, error,
+                                                 self._now() - requested, exception=failure))

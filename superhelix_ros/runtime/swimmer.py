@@ -62,12 +62,18 @@ class SwimmerRuntime:
                                  "scales: running dimensionless (set length_scale and "
                                  "time_scale, in m and s, for SI output)")
         self._log("info", f"preparing {config.describe()}")
-        self.prepared = prepare_gait(config, lambda text: self._note(config, text))
-        self._log("info", f"gait ready in {self.prepared.prepare_time:.2f} s: "
+        # the first gait comes from the worker too: the swimmer starts on the provisional one
+        # and the certified one replaces it when ready (a gait change like any other)
+        self.worker = GaitWorker(prepare_gait, now, self._note)
+        self.worker.request(config)
+        first = self.worker.wait()
+        if first.prepared is None:  # every failed request carries its exception
+            raise first.exception
+        self.prepared = first.prepared
+        self._log("info", f"gait {self._ready_word(first)} in {first.latency:.2f} s: "
                           f"{self.prepared.describe()}")
         self.sim = Simulation(self.prepared, config.run.steps_per_period)
         self.clock = TickClock(config.run.publish_rate, config.run.tick_dt, 0.0, now)
-        self.worker = GaitWorker(prepare_gait, now, self._note)
         self.window = DiagnosticsWindow(0.0, now)
         self.paused = False
         self.gait_error = ""
@@ -93,7 +99,7 @@ class SwimmerRuntime:
             if new.solve_key == self._target:
                 return
             self._target = new.solve_key
-            if new.solve_key == self.prepared.config.solve_key:
+            if new.solve_key == self.prepared.config.solve_key and self.prepared.settled:
                 self.worker.cancel()
             else:
                 self.worker.request(new)
@@ -118,16 +124,35 @@ class SwimmerRuntime:
             self._log("error", f"gait change failed, keeping the running gait ({change.error})")
             self._target = self.prepared.config.solve_key
             self.revert = self.prepared.config
+            if self.prepared.provisional and change.config.solve_key == self._target:
+                # its own refinement failed: nothing refines it any more, say so, and let
+                # the same parameters ask again
+                self.prepared.refinement_failed(change.error)
+                self._target = None
             return
         self.gait_error = ""
+        same = change.config.solve_key == self.prepared.config.solve_key
         self.prepared = change.prepared
         self.sim.swap(change.prepared)
-        self.gait_changes += 1
-        self.gait_change_latency = change.latency
+        if not (same and not change.provisional):  # a certified replacement is no new gait
+            self.gait_changes += 1
+            self.gait_change_latency = change.latency
         if self.on_gait_change is not None:
             self.on_gait_change(change.prepared)
-        self._log("info", f"gait changed in {change.latency:.2f} s (solve "
-                          f"{change.prepared.prepare_time:.2f} s): {change.prepared.describe()}")
+        self._log("info", f"gait {self._ready_word(change)} in {change.latency:.2f} s: "
+                          f"{change.prepared.describe()}")
+
+    @staticmethod
+    def _ready_word(change: GaitChange) -> str:
+        """How a change is announced in the log: live (provisional), certified, or ready but
+        short of its tolerance."""
+        acc = change.prepared.result.accuracy
+        if change.provisional:
+            return (f"live (provisional, estimate {acc.estimate:.1e}, refining to "
+                    f"{acc.tolerance:g})")
+        if acc.converged:
+            return f"certified to {acc.tolerance:g} (estimate {acc.estimate:.1e})"
+        return f"ready, {acc.summary()}"
 
     # ---------------------------------------------------------------- the loop
     def wait(self) -> float:
