@@ -45,8 +45,8 @@ setup(
     zip_safe=True,
     entry_points={"console_scripts": [
         "superhelix = superhelix_ros.cli:main",
-        "swimmer_node = superhelix_ros.ros.node:main",
-        "bag_recorder = superhelix_ros.ros.recorder:main",
-        "bag_player = superhelix_ros.ros.player:main",
+        "swimmer_node = superhelix_ros.ros.launch:swimmer_node",
+        "bag_recorder = superhelix_ros.ros.launch:bag_recorder",
+        "bag_player = superhelix_ros.ros.launch:bag_player",
     ]},
 )

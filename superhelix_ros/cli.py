@@ -25,6 +25,7 @@ from .model import (
     RunRecord,
     Scales,
     SuperhelixError,
+    definiteness_limit,
     gait_from,
     get_species,
     helix_resistance,
@@ -32,7 +33,8 @@ from .model import (
     species_names,
     swim,
 )
-from .model.accuracy import TOLERANCE
+from .model.accuracy import TOLERANCE, check_tolerance
+from .model.record import strict_json
 from .model.species import wavelength_factor
 from .progress import ProgressBar
 
@@ -68,8 +70,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         out = record.as_json()
         if args.convergence:
-            out["levels"] = list(acc.history)
-        print(json.dumps(out))
+            out["levels"] = strict_json(list(acc.history))
+        print(json.dumps(out, allow_nan=False))
+        if not acc.converged:
+            print(f"superhelix: warning: not converged to {acc.tolerance:g}: {acc.summary()}",
+                  file=sys.stderr)
         return 0
     chir = gait.chirality.label
     if species:
@@ -197,18 +202,32 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     R, res = helix_resistance(args.turns, args.pitch_angle, args.eps, model=args.model,
                               modes=args.modes)
     wall = time.perf_counter() - start
+    smallest = float(np.linalg.eigvalsh(0.5 * (R + R.T))[0])
+    physical = smallest > 0  # Stokes drag dissipates: R must be positive definite
     if args.json:
         print(json.dumps({"R": R.tolist(), "turns": args.turns, "pitch_angle": args.pitch_angle,
                           "eps": args.eps, "model": args.model, "modes": res.modes,
-                          "wall_time": wall}))
-        return 0
+                          "positive_definite": physical, "wall_time": wall}))
+    else:
+        _print_resistance(args, R, res, wall)
+    if not physical:
+        limit = definiteness_limit(args.eps) if args.model == "sbt" else None
+        hint = (f" ({res.modes} modes, definiteness limit {limit} at eps = {args.eps:g}: "
+                "fewer --modes, a larger --eps or fewer --turns)" if limit is not None else "")
+        print(f"superhelix: warning: NOT PHYSICAL: R is not positive definite (smallest "
+              f"eigenvalue {smallest:.3g}); the discretised operator does not dissipate"
+              f"{hint}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_resistance(args: argparse.Namespace, R: np.ndarray, res, wall: float) -> None:
     print(f"rigid helix: {args.turns:g} turns, pitch angle {args.pitch_angle:g} deg, "
           f"eps = {args.eps:g}, model {args.model}, modes {res.modes}")
     print("R (rows: Fx Fy Fz Tx Ty Tz on the fluid; columns: Ux Uy Uz Wx Wy Wz), mu = 1")
     for row in R:
         print("  " + " ".join(f"{x:+11.5f}" for x in row))
     print(f"wall time {wall:.3f} s")
-    return 0
 
 
 def _vector(v: list[float] | None, scale: float, unit: str) -> str:
@@ -263,14 +282,27 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_repair(args: argparse.Namespace) -> int:
-    """``superhelix bag repair``: rewrite a truncated bag with a summary and footer."""
+    """``superhelix bag repair``: recover a damaged or truncated bag into a new file."""
     from .bag.reader import repair
 
-    target, bag = repair(args.bag, args.output)
+    target, bag, found = repair(args.bag, args.output, args.in_place)
     for warning in bag.warnings:
         print(f"superhelix: warning: {warning}", file=sys.stderr)
-    state = "was complete" if bag.complete else "was truncated"
-    print(f"repaired {args.bag} -> {target}: {sum(bag.counts.values())} messages ({state})")
+    kept = len(found.messages)
+    if found.complete:
+        print(f"repaired {args.bag} -> {target}: {kept} messages (the file was whole)")
+        return 0
+    passes = ", ".join(f"{n} by {k}" for k, n in found.found.items()) or "none"
+    lost = []
+    if found.damaged_chunks:
+        lost.append(f"{found.damaged_chunks} damaged chunks skipped")
+    if found.orphans:
+        lost.append(f"{found.orphans} messages on channels no surviving record defines")
+    if found.expected is not None:
+        lost.append(f"the file's summary lists {found.expected} messages: "
+                    f"{max(0, found.expected - kept)} lost")
+    print(f"repaired {args.bag} -> {target}: {kept} messages kept ({passes}; "
+          f"{len(found.metadata)} metadata records)" + (f"; {'; '.join(lost)}" if lost else ""))
     return 0
 
 
@@ -322,6 +354,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     points = expand(axes, fixed, args.species, _chiralities(args.chirality),
                     _models(args.model))
     scheduler = _scheduler(args)  # bad options are refused before any file is touched
+    check_tolerance(args.tol)
     store = ResultStore(args.out)
     if store.skipped:
         print(f"superhelix: warning: skipped {store.skipped} torn or malformed lines of "
@@ -397,9 +430,21 @@ def _delegate(command: str, rest: list[str]) -> int:
     return recorder_main([prog, *rest], prog=prog)
 
 
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with the package's error form: one line ``superhelix: error: …`` (naming the
+    command whose ``--help`` explains it) and exit 2, not the whole usage block."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        """Print one line and exit 2."""
+        where = self.prog.removeprefix("superhelix").strip()
+        hint = f" (see superhelix {where} --help)" if where else " (see superhelix --help)"
+        self.exit(2, f"superhelix: error: {message}{hint}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``superhelix``."""
-    parser = argparse.ArgumentParser(prog="superhelix", description=DESCRIPTION)
+    parser = OneLineParser(prog="superhelix", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="mean swimming of one gait")
     sim.add_argument("--species", help=f"preset: one of {', '.join(species_names())}")
@@ -418,7 +463,8 @@ def build_parser() -> argparse.ArgumentParser:
     for p in (sim, sub.add_parser("table", help="all species, both chiralities")):
         p.add_argument("--model", choices=("sbt", "rft"), default="sbt")
         p.add_argument("--tol", type=float, default=TOLERANCE,
-                       help=f"relative tolerance of U~ and eta (default {TOLERANCE:g})")
+                       help=f"relative tolerance of U~ and eta, 1e-12 to 0.5 (default "
+                       f"{TOLERANCE:g})")
         p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     res = sub.add_parser("resistance", help="6x6 resistance matrix of a rigid helix")
     res.add_argument("--turns", type=float, required=True)
@@ -436,9 +482,16 @@ def build_parser() -> argparse.ArgumentParser:
     ana.set_defaults(func=cmd_analyze)
     bag = sub.add_parser("bag", help="bag maintenance").add_subparsers(dest="bag_command",
                                                                          required=True)
-    rep = bag.add_parser("repair", help="rewrite a truncated MCAP with a summary and footer")
+    rep = bag.add_parser("repair", help="recover a damaged or truncated MCAP into a new file",
+                         description="Recover every message a damaged or truncated MCAP file "
+                         "still holds (a plain read, the summary's chunk index, a search for "
+                         "intact chunks) into NAME.repaired.mcap with a summary and footer. "
+                         "The input is never modified unless --in-place.")
     rep.add_argument("bag")
-    rep.add_argument("-o", "--output", help="write here instead of replacing the file")
+    rep.add_argument("-o", "--output", help="write here (must not exist) instead of "
+                     "NAME.repaired.mcap")
+    rep.add_argument("--in-place", action="store_true", help="replace the input, after the "
+                     "repaired copy has been written and read back")
     rep.set_defaults(func=cmd_repair)
     swp = sub.add_parser("sweep", help="resumable grid of gaits into a CSV file")
     swp.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:COUNT",
@@ -450,7 +503,8 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--model", default="sbt", help="sbt, rft or sbt,rft")
     swp.add_argument("--out", default="sweep.csv", help="results file (resumable)")
     swp.add_argument("--tol", type=float, default=TOLERANCE,
-                     help=f"relative tolerance of U~ and eta per row (default {TOLERANCE:g})")
+                     help=f"relative tolerance of U~ and eta per row, 1e-12 to 0.5 (default "
+                     f"{TOLERANCE:g})")
     swp.add_argument("--retry-failed", action="store_true", help="recompute failed rows")
     fig = sub.add_parser("figures", help="the paper's figures (PNG) and their data (CSV)")
     fig.add_argument("--out", default="figures", help="directory")

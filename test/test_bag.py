@@ -3,6 +3,7 @@ and the bag command line, checked with an independent reader (rosbags, stored sc
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import sys
@@ -54,9 +55,9 @@ def rosbags_read(path: Path) -> dict[str, list]:
 
 
 def straight_run(path: Path, n: int = 200, rate: float = 100.0, v=(1e-6, -2e-6, 3e-6),
-                 flush_interval: float = 1.0, **run) -> Path:
+                 flush_interval: float = 1.0, chunk_size: int = 1 << 20, **run) -> Path:
     """A bag of a body moving at constant velocity v (m/s), with twists, clouds, metadata."""
-    bag = BagWriter(path, flush_interval=flush_interval)
+    bag = BagWriter(path, flush_interval=flush_interval, chunk_size=chunk_size)
     bag.add_topic("/swimmer/pose", "geometry_msgs/msg/PoseStamped", [STATE])
     bag.add_topic("/swimmer/twist", "geometry_msgs/msg/TwistStamped", [STATE])
     bag.add_topic("/swimmer/flagellum", "sensor_msgs/msg/PointCloud2", [CLOUD])
@@ -167,10 +168,65 @@ def test_truncated_bag_yields_its_complete_chunks_and_repair_restores_it(tmp_pat
     assert 0 < n < 400
     with pytest.raises(Exception):  # noqa: B017 - an indexed reader rejects it
         rosbags_read(cut)
-    fixed, _ = repair(cut, tmp_path / "fixed.mcap")
+    fixed, _, _ = repair(cut, tmp_path / "fixed.mcap")
     assert len(rosbags_read(fixed)["/swimmer/pose"]) == n
-    repair(cut)  # in place
-    assert open_bag(cut).complete
+    before = cut.read_bytes()
+    default, _, _ = repair(cut)  # beside the input, which is left alone
+    assert default == tmp_path / "cut.repaired.mcap" and cut.read_bytes() == before
+    with pytest.raises(BagError, match="already exists: repair never overwrites"):
+        repair(cut)
+    repair(cut, in_place=True)  # only when asked
+    assert open_bag(cut).complete and open_bag(cut).counts["/swimmer/pose"] == n
+
+
+def _flip(data: bytes, offset: int) -> bytes:
+    return data[:offset] + bytes([data[offset] ^ 0xFF]) + data[offset + 1:]
+
+
+def _damaged_set(data: bytes) -> dict[str, bytes]:
+    """Flipped bytes in the header, the metadata record, the first and a middle chunk, the
+    summary and the footer, and truncations (the offsets come from the file's own summary)."""
+    from mcap.reader import make_reader
+
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    chunks = sorted(c.chunk_start_offset for c in summary.chunk_indexes)
+    meta = summary.metadata_indexes[0].offset
+    footer_start = len(data) - 8 - 29
+    return {
+        "header": _flip(data, 12),
+        "metadata length": _flip(data, meta + 3),
+        "first chunk": _flip(data, chunks[0] + 60),
+        "middle chunk": _flip(data, chunks[len(chunks) // 2] + 60),
+        "summary": _flip(data, (chunks[-1] + footer_start) // 2 + len(data) // 200),
+        "footer": _flip(data, footer_start + 12),
+        "cut at 60 %": data[: int(0.6 * len(data))],
+        "cut at 99 %": data[: int(0.99 * len(data))],
+        # no summary to index: the chunks after the damage are found by searching the bytes
+        "middle chunk, cut": _flip(data, chunks[len(chunks) // 2] + 60)[: chunks[-1] + 10],
+    }
+
+
+def test_damaged_bags_are_repaired_to_at_least_what_the_index_and_a_plain_read_allow(tmp_path):
+    path = straight_run(tmp_path / "run.mcap", n=600, flush_interval=0.0, chunk_size=4096)
+    data = path.read_bytes()
+    total = open_bag(path).counts["/swimmer/pose"]
+    for name, damaged in _damaged_set(data).items():
+        bad = tmp_path / f"{name.replace(' ', '_')}.mcap"
+        bad.write_bytes(damaged)
+        plain = open_bag(bad).counts.get("/swimmer/pose", 0)
+        target, _, found = repair(bad)
+        assert bad.read_bytes() == damaged, name  # the input is never modified
+        kept = open_bag(target)
+        assert kept.complete, name
+        got = kept.counts.get("/swimmer/pose", 0)
+        assert got >= plain, name
+        if name.endswith("chunk"):  # one damaged chunk: every other chunk is recovered
+            assert found.damaged_chunks == 1 and got >= total - 4096 // 60, (name, got)
+        elif name == "middle chunk, cut":  # all but the damaged and the cut last chunk
+            assert found.found.get("resync", 0) > 0 and got >= total - 2 * 4096 // 60, got
+        elif name not in ("cut at 60 %",):
+            assert got == total, (name, got, plain)
+        assert len(rosbags_read(target)["/swimmer/pose"]) == got, name
 
 
 def test_unwritable_path_and_full_disk_are_reported_clearly(tmp_path):

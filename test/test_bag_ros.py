@@ -84,8 +84,8 @@ def test_kill_9_loses_at_most_the_last_second_and_repair_makes_it_readable(graph
     stamps = {from_time(deserialize_message(m.data, PoseStamped).header.stamp)
               for m in bag.messages(["/swimmer/pose"])}
     assert set(old) <= stamps
-    repair(path)
-    assert len(rosbags_read(path)["/swimmer/pose"]) == len(stamps)
+    fixed, _, _ = repair(path)
+    assert len(rosbags_read(fixed)["/swimmer/pose"]) == len(stamps)
 
 
 def _replay(graph: Graph, bag: Path, rate: float) -> TopicMonitor:
@@ -203,6 +203,34 @@ def test_node_started_on_an_existing_bag_exits_2_and_keeps_it(tmp_path):
     last = [line for line in out.stderr.splitlines() if line.strip()][-1]
     assert last.startswith("swimmer_node: error: ") and "exists" in last
     assert "Traceback" not in out.stderr and path.read_bytes() == before
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """True once the process has its own SIGTERM handler (SigCgt in /proc/PID/status)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            caught = next(int(line.split()[1], 16) for line in f if line.startswith("SigCgt"))
+    except (OSError, StopIteration):
+        return False
+    return bool(caught & (1 << (signal.SIGTERM - 1)))
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc")
+def test_sigterm_during_start_up_still_exits_0_with_a_finished_bag(tmp_path):
+    """The signal arrives while rclpy and the node are still being imported (the handlers are
+    installed first, superhelix_ros.ros.launch): the node starts, stops at once and finishes
+    its bag."""
+    path = tmp_path / "early.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros.ros.launch", "swimmer_node",
+                             "--bag", str(path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 30
+    while not _catches_sigterm(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.001)
+    proc.send_signal(signal.SIGTERM)  # at once: rclpy is still being imported (~0.3 s)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and open_bag(path).complete
 
 
 def test_replay_with_clock_publishes_the_bag_time(graph, tmp_path):

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_bag import run_cli
 
 SIMULATE_KEYS = {"U_mean", "U_tilde", "Uz_mean", "Ub_mean", "eta", "L", "eps", "c0", "modes",
                  "model", "chirality", "species", "gait", "units", "error_estimate", "converged",
@@ -143,3 +144,33 @@ def test_too_few_modes_are_refused_with_the_allowed_range():
     out = run("simulate", "--species", "culicoides_melleus", "--modes", "1")
     assert out.returncode == 2
     assert "modes = 1 is out of range: allowed integer 2 <= modes" in out.stderr
+
+
+def test_a_resistance_matrix_that_is_not_positive_definite_is_flagged_and_exits_1(capsys):
+    code, out, err = run_cli(capsys, "resistance", "--turns", "50", "--pitch-angle", "60",
+                             "--eps", "0.005")
+    assert code == 1 and "NOT PHYSICAL: R is not positive definite" in err
+    assert "definiteness limit 68" in err and "R (rows" in out
+    code, _, err = run_cli(capsys, "resistance", "--turns", "3", "--pitch-angle", "30",
+                           "--eps", "0.005")
+    assert code == 0 and err == ""
+
+
+def test_too_few_modes_to_truncate_are_never_reported_as_exact(capsys):
+    code, out, err = run_cli(capsys, "simulate", "--species", "lygaeus", "--modes", "2",
+                             "--json")
+    rec = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert code == 0 and rec["converged"] is False and rec["error_estimate"] is None
+    assert rec["accuracy"]["components"]["modes"] is None  # infinite: nothing bounds it
+    assert "not converged" in err
+
+
+def test_argparse_errors_are_one_line_naming_the_help_to_read():
+    for args, words in ((["simulate", "--tol", "abc"], "invalid float value: 'abc'"),
+                        (["bogus"], "invalid choice: 'bogus'"),
+                        (["bag", "repair"], "required: bag")):
+        out = run(*args, timeout=60)
+        lines = out.stderr.strip().splitlines()
+        assert out.returncode == 2 and len(lines) == 1, (args, out.stderr)
+        assert lines[0].startswith("superhelix: error: ") and words in lines[0]
+        assert "--help)" in lines[0] and "usage:" not in out.stderr

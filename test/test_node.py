@@ -32,7 +32,7 @@ from msg_adapters.state import pose_arrays
 from superhelix_ros.model import preset
 from superhelix_ros.model.kinematics import quat_to_matrix
 from superhelix_ros.ros.node import SwimmerNode
-from superhelix_ros.ros.qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS
+from superhelix_ros.ros.qos import CLOCK_QOS, CLOUD_QOS, SERVICE_QOS, STATE_QOS
 from superhelix_ros.runtime import defaults, validate
 from superhelix_ros.runtime.config import preset_fields
 
@@ -170,6 +170,18 @@ def test_parameter_change_changes_the_motion_and_an_invalid_one_is_rejected(grap
     # the swap keeps the lab position: consecutive poses stay close across it
     xs = np.array([pose_arrays(p)[0] for p in mon.received["/swimmer/pose"].messages[:]])
     assert np.abs(np.diff(xs, axis=0)).max() < 0.05 * old.gait.length * old.scales.length
+
+
+def test_a_burst_of_200_service_calls_is_answered_in_full(graph):
+    swimmer, mon = start(graph)
+    pause = mon.create_client(SetBool, "/swimmer/pause", qos_profile=SERVICE_QOS)
+    step = mon.create_client(Trigger, "/swimmer/step", qos_profile=SERVICE_QOS)
+    assert graph.call(pause, SetBool.Request(data=True)).success
+    t0 = swimmer.runtime.sim.t
+    futures = [step.call_async(Trigger.Request()) for _ in range(200)]
+    assert graph.until(lambda: all(f.done() for f in futures), timeout=60)
+    assert all(f.result().success for f in futures)
+    assert swimmer.runtime.sim.t == pytest.approx(t0 + 200 / 200.0)  # every step was taken
 
 
 def test_pause_stops_the_clock_step_advances_one_step_and_reset_returns_home(graph):

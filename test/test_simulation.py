@@ -277,3 +277,33 @@ def test_a_provisional_gait_whose_refinement_fails_says_so_and_can_be_asked_agai
     assert level == "error" and "out of bounds (test)" in message
     runtime.apply(config)  # the same parameters ask again
     assert len(calls) == 2
+
+
+def test_a_real_time_factor_beyond_the_loop_caps_the_work_of_a_tick_and_says_so():
+    from superhelix_ros.runtime.swimmer import MAX_STEPS_PER_TICK
+
+    clock = {"t": 0.0}
+    runtime = SwimmerRuntime(validate(defaults() | {"real_time_factor": 1000.0}),
+                             now=lambda: clock["t"])
+    period = runtime.prepared.period_si
+    assert 1000.0 / 200 > runtime.sim.span(MAX_STEPS_PER_TICK)  # a tick would need more
+    times = []
+    for _ in range(50):
+        clock["t"] += 1 / 200
+        steps = runtime.sim.steps
+        runtime.tick()
+        assert runtime.sim.steps - steps <= MAX_STEPS_PER_TICK
+        times.append(runtime.sim.t)
+    assert np.all(np.diff(times) > 0) and times[-1] > 40 * period  # still moving on
+    level, message, values = runtime.diagnostics()
+    assert level == "warn" and "needs more than 64 integration steps per tick" in message
+    assert values["sim_time_behind_s"] > 0 and values["real_time_factor"] < 1000.0
+
+
+def test_an_ordinary_real_time_factor_is_not_capped():
+    clock = {"t": 0.0}
+    runtime = SwimmerRuntime(validate(defaults()), now=lambda: clock["t"])
+    for _ in range(20):
+        clock["t"] += 1 / 200
+        runtime.tick()
+    assert runtime.behind == 0.0 and runtime.sim.t == pytest.approx(20 / 200)

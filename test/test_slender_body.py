@@ -131,13 +131,21 @@ def test_a_gait_beyond_the_limit_with_strong_harmonics_is_certified_on_more_time
     assert result.eta == pytest.approx(fine.eta, rel=1e-4)
 
 
-def test_a_gait_whose_solution_does_not_settle_beyond_the_limit_is_reported_unconverged():
-    """ε ≈ 0.040, 44 times beyond its definiteness limit of 9 modes: the result changes by
-    more than itself from one resolution to the next and is reported, never certified."""
-    gait = Gait.from_fields("same", R=1, K=0.16, r=0.3, N=3, a=5, c=0)
-    acc = swim(gait, tol=1e-2).accuracy
-    assert not acc.converged and acc.modes > 1.0
-    assert "definiteness limit" in acc.reason and "does not converge in M" in acc.reason
+def test_a_gait_whose_operator_does_not_dissipate_beyond_the_limit_is_never_certified():
+    """ε ≈ 0.040, 12 times beyond its definiteness limit of 9 modes: at one instant the
+    resistance matrix is not positive definite (or the power negative), which Stokes flow
+    forbids; the result says so instead of being certified (its values of η were 0 or 12 %
+    for neighbouring thick gaits, "converged" in M)."""
+    for fields in (dict(R=1, K=0.16, r=0.3, N=3, a=5), dict(R=1, K=0.16, r=0.3, N=1, a=2)):
+        acc = swim(Gait.from_fields("same", c=0, **fields), tol=1e-2).accuracy
+        assert not acc.converged and "not dissipative" in acc.reason, fields
+        assert "definiteness limit" in acc.reason
+
+
+def test_a_dissipative_gait_has_positive_definite_resistance_and_positive_power(culicoides_same):
+    sol = SbtSolver(culicoides_same.superhelix, Resolution(99, 17)).solve(0.7)
+    R = SbtSolver(culicoides_same.superhelix, Resolution(99, 17)).resistance(0.7)
+    assert sol.dissipative and sol.power > 0 and np.linalg.eigvalsh(R + R.T).min() > 0
 
 
 def test_a_quadrature_too_coarse_for_the_modes_is_refused_as_ill_conditioned(culicoides_same):

@@ -124,6 +124,18 @@ def test_invalid_gait_point_is_a_failed_row_and_the_rest_complete(tmp_path, caps
     assert [c for c in COLUMNS if c not in rows[0]] == []
 
 
+def test_a_grid_beyond_the_point_budget_is_refused_at_once_without_a_results_file(tmp_path,
+                                                                                  capsys):
+    out = tmp_path / "big.csv"
+    fixed = ["--set", "K=0.16", "--set", "a=0.28", "--set", "N=3"]
+    for grid in (["--grid", "R=7:9:1000000", "--set", "r=0.4"],  # one axis too long
+                 ["--grid", "R=1:10:1000", "--grid", "r=0:1:1000"]):  # a product too large
+        code = cli.main(["sweep", *grid, *fixed, "--out", str(out)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and "allowed" in err[0] and "100000" in err[0], err
+    assert not out.exists()
+
+
 def test_sweep_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     for args in (["--grid", "Q=1:2:3"], ["--model", "bem"], ["--species", "homo_sapiens"],
                  ["--species", "culicoides_melleus", "--grid", "R=1,2", "--scheduler",
@@ -218,3 +230,15 @@ def test_asymptotics_figure_data_rft_follows_the_small_amplitude_formula(figures
     # within 1.5 % over most of the plane; the corner of few minor waves (small R, K ≈ 0.6,
     # opposite chirality) departs by up to 8 %
     assert np.median(deviation) < 0.015 and max(deviation) < 0.10
+
+
+def test_a_rerun_with_a_tighter_tolerance_recomputes_the_rows_a_looser_one_left(tmp_path):
+    points = expand([parse_axis("R=1.5,2")], {"K": 0.2, "r": 0.3, "N": 2.0, "a": 0.3},
+                    chiralities=("same",))
+    store_path = tmp_path / "s.csv"
+    loose = run_sweep(points, ResultStore(store_path), "serial", tol=1e-2)
+    tight = run_sweep(points, ResultStore(store_path), "serial", tol=1e-6)
+    again = run_sweep(points, ResultStore(store_path), "serial", tol=1e-3)
+    assert all(r["tolerance"] == 1e-2 for r in loose)
+    assert all(r["tolerance"] == 1e-6 and r["error_estimate"] <= 1e-6 for r in tight)
+    assert [r["wall_time"] for r in again] == [r["wall_time"] for r in tight]  # kept, not redone

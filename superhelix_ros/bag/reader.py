@@ -24,9 +24,12 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from .errors import BagError
+from .recovery import Recovered, recover
 
 __all__ = ["BagMessage", "Bag", "open_bag", "bag_files", "message_class", "decode", "repair",
-           "DECODABLE_ENCODINGS"]
+           "repaired_name", "DECODABLE_ENCODINGS"]
+
+_MAGIC = b"\x89MCAP0\r\n"
 
 DECODABLE_ENCODINGS = ("ros2msg", "ros2idl")
 
@@ -98,7 +101,7 @@ def _records(bag: Bag, file: Path) -> Iterator[Any]:
     """Records of one file; a truncated or corrupt tail ends the scan with a warning."""
     with open(file, "rb") as f:
         head = f.read(8)
-        if head != b"\x89MCAP0\r\n":
+        if head != _MAGIC:
             raise BagError(f"{file} is not an MCAP file (bad magic {head[:8]!r})")
         f.seek(0)
         reader = StreamReader(f, validate_crcs=True)
@@ -109,10 +112,12 @@ def _records(bag: Bag, file: Path) -> Iterator[Any]:
                 yield record
         except Exception as err:  # noqa: BLE001 - any damage ends the scan, reported
             bag.complete = False
-            what = "ends early (no footer: the recording was interrupted)" \
-                if type(err).__name__ in ("EndOfFile", "error") else f"is damaged ({err})"
+            f.seek(-8, os.SEEK_END)
+            footer = f.read(8) == _MAGIC
+            what = (f"is damaged after record {count} ({type(err).__name__})" if footer
+                    else "ends early (no footer: the recording was interrupted)")
             warning = (f"{file.name} {what}; read the {count} records before it "
-                       "(`superhelix bag repair` rewrites it with a summary)")
+                       "(`superhelix bag repair` recovers what the file still holds)")
             if warning not in bag.warnings:
                 bag.warnings.append(warning)
 
@@ -194,43 +199,61 @@ def decode(msg: BagMessage) -> Any:
                        f"{msg.type_name}: {err}") from None
 
 
-def repair(path: str | os.PathLike, output: str | os.PathLike | None = None) -> tuple[Path, Bag]:
-    """Rewrite a (possibly truncated) bag file with every readable record and a proper summary
-    and footer. Without ``output`` the file is replaced in place (atomically)."""
+def repaired_name(source: Path) -> Path:
+    """Where ``bag repair`` writes by default: ``NAME.repaired.mcap`` beside the input."""
+    stem = source.name[:-5] if source.name.endswith(".mcap") else source.name
+    return source.with_name(stem + ".repaired.mcap")
+
+
+def repair(path: str | os.PathLike, output: str | os.PathLike | None = None,
+           in_place: bool = False) -> tuple[Path, Bag, Recovered]:
+    """Rewrite a damaged or truncated bag file with everything :func:`~.recovery.recover`
+    finds and a proper summary and footer. The input is never modified unless ``in_place``:
+    by default the result goes to :func:`repaired_name`, or to ``output``; an existing output
+    is refused. In place, the result is written beside the input, read back and checked, and
+    only then moved over it."""
     files = bag_files(path)
     if len(files) != 1:
         raise BagError(f"repair takes one MCAP file; {path} has {len(files)}")
     source = files[0]
-    target = Path(output) if output is not None else source
+    with open(source, "rb") as f:
+        if f.read(8) != _MAGIC:
+            raise BagError(f"{source} is not an MCAP file (bad magic)")
+    if in_place and output is not None:
+        raise BagError("repair: give either an output (-o) or --in-place, not both")
+    target = source if in_place else Path(output) if output is not None else repaired_name(source)
+    if not in_place and (target.exists() or target.is_symlink()):
+        raise BagError(f"{target} already exists: repair never overwrites (remove it, give "
+                       "another -o, or use --in-place to replace the input)")
+    found = recover(source)
+    plain = open_bag(path)  # for its warnings: what a plain read meets
+    bag = Bag(Path(path), files, warnings=plain.warnings, complete=found.complete)
     tmp = target.with_name(target.name + ".repair")
-    bag = Bag(Path(path), files)
     try:
         with open(tmp, "wb") as out:
             writer = Writer(out, compression=CompressionType.ZSTD)
             writer.start(profile="ros2", library="superhelix_ros repair")
-            schema_ids: dict[int, int] = {}
-            channel_ids: dict[int, int] = {}
-            topics: dict[int, str] = {}
-            for record in _records(bag, source):
-                if isinstance(record, Schema) and record.id not in schema_ids:
-                    schema_ids[record.id] = writer.register_schema(record.name, record.encoding,
-                                                                   record.data)
-                elif isinstance(record, Channel) and record.id not in channel_ids:
-                    channel_ids[record.id] = writer.register_channel(
-                        record.topic, record.message_encoding,
-                        schema_ids.get(record.schema_id, 0), dict(record.metadata))
-                    topics[record.id] = record.topic
-                elif isinstance(record, Metadata):
-                    writer.add_metadata(record.name, dict(record.metadata))
-                elif isinstance(record, Message) and record.channel_id in channel_ids:
-                    writer.add_message(channel_ids[record.channel_id], record.log_time,
-                                       record.data, record.publish_time, record.sequence)
-                    topic = topics[record.channel_id]
-                    bag.counts[topic] = bag.counts.get(topic, 0) + 1
+            schema_ids = {sid: writer.register_schema(s.name, s.encoding, s.data)
+                          for sid, s in found.schemas.items()}
+            channel_ids = {cid: writer.register_channel(c.topic, c.message_encoding,
+                                                        schema_ids.get(c.schema_id, 0),
+                                                        dict(c.metadata))
+                           for cid, c in found.channels.items()}
+            for record in found.metadata:
+                writer.add_metadata(record.name, dict(record.metadata))
+            for msg in found.messages:
+                writer.add_message(channel_ids[msg.channel_id], msg.log_time, msg.data,
+                                   msg.publish_time, msg.sequence)
+                topic = found.channels[msg.channel_id].topic
+                bag.counts[topic] = bag.counts.get(topic, 0) + 1
             writer.finish()
+        check = open_bag(tmp)
+        if not check.complete or sum(check.counts.values()) != len(found.messages):
+            raise BagError(f"the repaired copy {tmp} did not read back whole; {source} is "
+                           "left as it was")
         os.replace(tmp, target)
     except OSError as err:
         raise BagError(f"cannot write the repaired bag {target}: {err.strerror}") from None
     finally:
         tmp.unlink(missing_ok=True)  # a refused or failed repair leaves nothing behind
-    return target, bag
+    return target, bag, found

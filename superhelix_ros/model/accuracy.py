@@ -15,12 +15,22 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Accuracy", "TOLERANCE", "relative_change"]
+__all__ = ["Accuracy", "TOLERANCE", "check_tolerance", "relative_change"]
 
 #: Default relative tolerance of a certified result (``superhelix … --tol``, node ``tolerance``).
 TOLERANCE = 1e-4
 #: Components of an estimate, in the order they are refined.
 COMPONENTS = ("modes", "panels", "time")
+
+
+def check_tolerance(tol: object) -> float:
+    """``tol`` as a float if ``1e-12 <= tol <= 0.5``; otherwise ResolutionError naming it."""
+    from .errors import ResolutionError
+
+    if isinstance(tol, bool) or not (isinstance(tol, float | int) and 1e-12 <= tol <= 0.5):
+        raise ResolutionError(f"tolerance = {tol!r} is out of range: allowed 1e-12 <= "
+                              "tolerance <= 0.5")
+    return float(tol)
 
 
 def relative_change(new: float, old: float, scale: float = 0.0) -> float:

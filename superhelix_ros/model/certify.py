@@ -38,7 +38,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from .accuracy import TOLERANCE, Accuracy, relative_change
+from .accuracy import TOLERANCE, Accuracy, check_tolerance, relative_change
 from .errors import ResolutionError
 from .filament import FilamentSolver, Solution
 from .gait import Gait
@@ -80,8 +80,11 @@ class _Level:
         self.res = res
         self.solver: FilamentSolver = make_solver(gait, model=model, resolution=res)
         has_modes = model == "sbt"
-        self.truncations = tuple(max(2, int(f * res.modes)) for f in COARSE_MODES) \
+        #: distinct truncations below M (none for M < 3: then the modes cannot be estimated)
+        self.truncations = tuple(sorted({max(2, int(f * res.modes)) for f in COARSE_MODES}
+                                        - {res.modes}, reverse=True)) \
             if truncate and has_modes else ()
+        self.has_modes = has_modes
         self._sols: dict[Fraction, list[Solution]] = {}
 
     def solutions(self, n: int, progress: Progress | None) -> list[list[Solution]]:
@@ -142,6 +145,8 @@ class _Certifier:
         speed = float(np.sqrt(np.mean([s[0].U @ s[0].U for s in sols])))
         rcond = min(s[0].rcond for s in sols)
         comps: dict[str, float | None] = {"modes": None, "panels": None, "time": None}
+        if level.has_modes and not level.truncations:
+            comps["modes"] = math.inf  # too few modes to truncate: nothing bounds their error
         if level.truncations:
             comps["modes"] = max(self.change(fine, level.means(n, k, self.progress), speed)
                                  for k in range(1, len(level.truncations) + 1))
@@ -217,18 +222,21 @@ def _coarser_modes(history: list[dict], modes: int) -> tuple[PeriodMeans, int] |
     return None
 
 
-def _refined(res: Resolution, direction: str, minor_waves: float, excess: float) -> Resolution:
+def _refined(res: Resolution, direction: str, minor_waves: float, excess: float,
+             fixed: frozenset[str] = frozenset()) -> Resolution:
     """The next resolution in one direction: modes ×REFINE_MODES × ``min(MAX_JUMP, 1 +
     JUMP_GAIN · log10(excess))`` for a modes change ``excess`` × the tolerance (the modes
     converge algebraically near the ends, so a change 100× too large needs about 1.5× the
     modes, one 2× too large about 1.3×), with the panels of :func:`~.resolution.panels_for`
-    (at least as many more as modes); panels ×REFINE_PANELS; or twice the time samples.
+    (at least as many more as modes), or the same panels when they are ``fixed``; panels
+    ×REFINE_PANELS; or twice the time samples.
     ResolutionError beyond the bounds of :class:`~.resolution.Resolution`."""
     if direction == "modes":
         jump = min(MAX_JUMP, 1.0 + JUMP_GAIN * math.log10(max(1.0, excess)))
         factor = REFINE_MODES * jump
         modes = math.ceil(factor * res.modes)
-        panels = max(panels_for(modes, minor_waves), math.ceil(factor * res.panels))
+        panels = res.panels if "panels" in fixed else max(panels_for(modes, minor_waves),
+                                                          math.ceil(factor * res.panels))
         return Resolution(modes, panels, res.order, res.time_samples)
     if direction == "panels":
         return replace(res, panels=math.ceil(REFINE_PANELS * res.panels))
@@ -251,9 +259,7 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     level is not yet the answer (its accuracy gives the reason "provisional, refining to …";
     nothing is solved twice).
     """
-    if not (isinstance(tol, float | int) and 1e-12 <= tol <= 0.5):
-        raise ResolutionError(f"tolerance = {tol!r} is out of range: allowed 1e-12 <= "
-                              "tolerance <= 0.5")
+    tol = check_tolerance(tol)
     solver_class(model)
     start = time.perf_counter()
     if resolution is not None:
@@ -278,6 +284,17 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
             res = replace(res, panels=math.ceil(REFINE_PANELS * res.panels))  # short quadrature
             continue
         history.append({"resolution": res.as_dict(), **comps, "rcond": rcond, "means": means})
+        sols = cert.level(res).solutions(res.time_samples, None)
+        lossless = sum(not s[0].dissipative for s in sols)
+        if lossless:
+            reason = (f"the discretised operator is not dissipative at {lossless} of "
+                      f"{len(sols)} instants (a resistance matrix that is not positive definite "
+                      f"or a negative power): at eps = {gait.epsilon:.3g}, "
+                      + (f"{res.modes} modes are beyond the definiteness limit {cert.limit} and "
+                         "slender body theory does not describe this filament"
+                         if res.modes > cert.limit else
+                         f"{res.modes} modes on {res.panels} panels are too coarse for it"))
+            break
         todo = [k for k in ("modes", "panels", "time")
                 if comps[k] is not None and comps[k] > tol]
         if not todo:
@@ -299,7 +316,8 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
             break
         direction = free[0]
         try:
-            following = _refined(res, direction, gait.minor_waves, (comps[direction] or tol) / tol)
+            following = _refined(res, direction, gait.minor_waves,
+                                 (comps[direction] or tol) / tol, fixed)
         except ResolutionError as err:
             reason = f"the next resolution is out of bounds ({err})"
             break

@@ -60,6 +60,9 @@ class Solution:
     L: float
     power: float
     rcond: float = 1.0
+    #: the resistance matrix is positive definite and the power not negative, as the Stokes
+    #: equations require; a discretised operator past its definiteness limit can break both
+    dissipative: bool = True
 
 
 #: A force operator: velocity fields (Q, 3, k) → force densities (Q, 3, k), and the reciprocal
@@ -154,5 +157,9 @@ class FilamentSolver(ABC):
         f = forces[:, :, 6] + forces[:, :, :6] @ xi
         v = snap.Xdot + modes @ xi
         power = -float(np.einsum("q,qa,qa->", snap.w, v, f))
+        eig = np.linalg.eigvalsh(0.5 * (resist + resist.T))
+        scale = float(np.einsum("q,q->", snap.w, np.linalg.norm(v, axis=1)
+                                * np.linalg.norm(f, axis=1)))
+        dissipative = bool(eig[0] > 1e-12 * eig[-1] and power >= -1e-9 * scale)
         return Solution(snap.t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L,
-                        power, rcond)
+                        power, rcond, dissipative)

@@ -82,7 +82,7 @@ class Gait(Superhelix):
         eps = self.epsilon
         if eps > EPS_MAX:
             raise GaitError(
-                f"slenderness eps = a/L = {self.a:g}/{self.length:.4g} = {eps:.3g} is too large"
+                f"slenderness eps = a/L = {self.a:g}/{self.length:.6g} = {eps:.6g} is too large"
                 f" for slender body theory: allowed eps <= {EPS_MAX}"
             )
 

@@ -12,6 +12,7 @@ carries them and the mean velocity in m/s (``U_mean_si``).
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
@@ -40,6 +41,17 @@ ROW_FIELDS = ("species", "chirality", "model", *GAIT_FIELDS, "eps", "modes", "pa
 
 def _floats(v: Any) -> list[float]:
     return [float(x) for x in v]
+
+
+def strict_json(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None (JSON has no inf or NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(v) for v in value]
+    return value
 
 
 @dataclass(frozen=True)
@@ -120,12 +132,13 @@ class RunRecord:
 
     # ------------------------------------------------------------------ forms
     def as_json(self) -> dict[str, Any]:
-        """The JSON object of ``superhelix simulate --json`` (fields, derived values, units)."""
+        """The JSON object of ``superhelix simulate --json`` (fields, derived values, units);
+        strict JSON: a non-finite number (an infinite error estimate) is null."""
         out = asdict(self)
         out.update(modes=self.resolution.get("modes"), direction=self.direction,
                    converged=self.converged, tolerance=self.tolerance,
                    U_mean_si=self.U_mean_si, units=UNITS)
-        return out
+        return strict_json(out)
 
     def as_row(self) -> dict[str, Any]:
         """Flat form (columns :data:`ROW_FIELDS`): the sweep CSV."""
@@ -142,10 +155,10 @@ class RunRecord:
         return row
 
     def as_metadata(self, **extra: Any) -> dict[str, str]:
-        """MCAP metadata (string → JSON text) of the record, plus ``extra`` entries."""
+        """MCAP metadata (string → strict JSON text) of the record, plus ``extra`` entries."""
         items = {f.name: getattr(self, f.name) for f in fields(self)}
         items.update(extra)
-        return {k: json.dumps(v) for k, v in items.items()}
+        return {k: json.dumps(strict_json(v)) for k, v in items.items()}
 
     @classmethod
     def from_metadata(cls, records: Mapping[str, str]) -> tuple[RunRecord | None,

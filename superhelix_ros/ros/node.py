@@ -38,7 +38,7 @@ from ..runtime.parameters import PARAMETERS, PRESET_KEYS, TYPE_NAMES, ConfigErro
 from ..runtime.recording import BagSession
 from ..runtime.swimmer import Frame, SwimmerRuntime
 from .process import parse_args, run
-from .qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS, TF_QOS, profile_dict
+from .qos import CLOCK_QOS, CLOUD_QOS, SERVICE_QOS, STATE_QOS, TF_QOS, profile_dict
 
 try:  # optional: the `diagnostics` extra (always present on a ROS 2 distro)
     from diagnostic_msgs.msg import DiagnosticArray
@@ -104,9 +104,9 @@ class SwimmerNode(Node):
         self.published: Counter[str] = Counter()
         self._closed = False
         self._record(config.run.bag_path)
-        self.create_service(SetBool, "~/pause", self._on_pause)
-        self.create_service(Trigger, "~/reset", self._on_reset)
-        self.create_service(Trigger, "~/step", self._on_step)
+        self.create_service(SetBool, "~/pause", self._on_pause, qos_profile=SERVICE_QOS)
+        self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=SERVICE_QOS)
+        self.create_service(Trigger, "~/step", self._on_step, qos_profile=SERVICE_QOS)
         self.add_pre_set_parameters_callback(self._pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
@@ -285,9 +285,9 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> int:
     """Entry point of ``swimmer_node``: run until SIGINT/SIGTERM (or --duration), exit 0;
-    a configuration error prints one line and exits 2."""
+    a configuration error prints one line and exits 2. ``stop``: see :func:`.process.run`."""
     from ..blas import use_one_blas_thread
 
     opts, argv = parse_args(_parser(), argv)
@@ -295,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(5e-4)  # the solver thread must not hold the GIL for long
     overrides = [] if opts.bag is None else [Parameter("bag_path", value=opts.bag)]
     return run("swimmer_node", argv, lambda: SwimmerNode(parameter_overrides=overrides),
-               opts.duration)
+               opts.duration, stop=stop)
 
 
 if __name__ == "__main__":

@@ -121,8 +121,10 @@ def _parser(prog: str = "bag_player") -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None, prog: str = "bag_player") -> int:
-    """Entry point of ``bag_player`` and ``superhelix replay``."""
+def main(argv: list[str] | None = None, prog: str = "bag_player",
+         stop: threading.Event | None = None) -> int:
+    """Entry point of ``bag_player`` and ``superhelix replay``; ``stop``: see
+    :func:`.process.run`."""
     opts, argv = parse_args(_parser(prog), argv)
     if not opts.rate > 0:
         return fail(prog, f"--rate = {opts.rate} is out of range: allowed > 0")
@@ -135,7 +137,7 @@ def main(argv: list[str] | None = None, prog: str = "bag_player") -> int:
         player.get_logger().info(f"replayed {count} messages")
 
     return run(prog, argv, lambda: BagPlayer(opts.bag, opts.rate, opts.topics, opts.clock),
-               work=replay)
+               work=replay, stop=stop)
 
 
 if __name__ == "__main__":

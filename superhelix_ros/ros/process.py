@@ -55,13 +55,15 @@ def stop_event() -> threading.Event:
 
 def run(prog: str, argv: list[str], make_node: Callable[[], Node],
         duration: float | None = None,
-        work: Callable[[Node, threading.Event], None] | None = None) -> int:
+        work: Callable[[Node, threading.Event], None] | None = None,
+        stop: threading.Event | None = None) -> int:
     """Create the node, then spin it until SIGINT/SIGTERM or ``duration`` wall seconds — or,
     with ``work``, call ``work(node, stop)`` instead (a node that needs no executor). The
-    node's ``close()`` (if any) runs before it is destroyed."""
+    node's ``close()`` (if any) runs before it is destroyed. ``stop``: the event of handlers
+    installed earlier (:mod:`.launch`), else new ones are installed here."""
     if duration is not None and not duration > 0:
         return fail(prog, f"--duration = {duration} is out of range: allowed > 0")
-    stop = stop_event()
+    stop = stop_event() if stop is None else stop
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = make_node()

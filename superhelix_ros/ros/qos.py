@@ -12,7 +12,8 @@ from typing import Any
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ["STATE_QOS", "CLOUD_QOS", "CLOCK_QOS", "TF_QOS", "profile_dict", "profile_from_dict"]
+__all__ = ["STATE_QOS", "CLOUD_QOS", "CLOCK_QOS", "TF_QOS", "SERVICE_QOS", "profile_dict",
+           "profile_from_dict"]
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
@@ -22,6 +23,10 @@ CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                        history=HistoryPolicy.KEEP_LAST)
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                     history=HistoryPolicy.KEEP_LAST)
+#: ``~/pause``, ``~/step``, ``~/reset``: reliable, keep last 1000 (rclpy's default keeps 10 and a
+#: burst of 200 calls lost 163 of them; rclpy's parameter services already keep 1000).
+SERVICE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST)
 
 
 def profile_dict(qos: QoSProfile) -> dict[str, Any]:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import threading
 import time
 from typing import Any
 
@@ -114,10 +115,13 @@ def _parser(prog: str = "bag_recorder") -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None, prog: str = "bag_recorder") -> int:
-    """Entry point of ``bag_recorder`` (and ``superhelix record``)."""
+def main(argv: list[str] | None = None, prog: str = "bag_recorder",
+         stop: threading.Event | None = None) -> int:
+    """Entry point of ``bag_recorder`` (and ``superhelix record``); ``stop``: see
+    :func:`.process.run`."""
     opts, argv = parse_args(_parser(prog), argv)
-    return run(prog, argv, lambda: BagRecorder(opts.output, opts.topics), opts.duration)
+    return run(prog, argv, lambda: BagRecorder(opts.output, opts.topics), opts.duration,
+               stop=stop)
 
 
 if __name__ == "__main__":

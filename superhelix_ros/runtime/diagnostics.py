@@ -49,15 +49,18 @@ class DiagnosticsWindow:
 
 
 def status(*, paused: bool, overruns: int, window: float, dimensionless: bool,
-           gait_error: str, bag_error: str, preparing: str, accuracy: str = ""
-           ) -> tuple[str, str]:
+           gait_error: str, bag_error: str, preparing: str, accuracy: str = "",
+           slow: str = "") -> tuple[str, str]:
     """(level, message) of the node, the most severe condition first: a bag error, a failed
-    gait change (error); overruns, a gait short of its tolerance (``accuracy``, the reason),
-    dimensionless output (warn); preparing, paused, running."""
+    gait change (error); a real-time factor beyond the loop (``slow``), overruns, a gait short
+    of its tolerance (``accuracy``, the reason), dimensionless output (warn); preparing,
+    paused, running."""
     if bag_error:
         return "error", bag_error
     if gait_error:
         return "error", f"last gait change failed: {gait_error}"
+    if slow:
+        return "warn", slow
     if overruns:
         return "warn", f"{overruns} ticks overran in the last {window:.1f} s"
     if accuracy:

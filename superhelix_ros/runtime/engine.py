@@ -175,6 +175,10 @@ class Simulation:
         self.q = state.pose.q
         self.steps += n
 
+    def span(self, steps: int) -> float:
+        """Simulation seconds that ``steps`` Magnus steps of the largest size cover."""
+        return steps * self.prepared.period_si / self.steps_per_period
+
     def reset(self) -> None:
         """Back to t = 0 at the lab origin, axes aligned (the gait is kept)."""
         self.t = 0.0

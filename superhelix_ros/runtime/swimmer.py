@@ -45,6 +45,10 @@ class Frame:
 
 #: Seconds between two progress lines of one period solve.
 NOTE_INTERVAL = 1.0
+#: Most Magnus steps one tick may take (about 2 ms of work): a real_time_factor that needs more
+#: runs slower than asked, with the shortfall reported, instead of each late tick asking for
+#: more simulated time than the last and the loop never catching up.
+MAX_STEPS_PER_TICK = 64
 
 
 class SwimmerRuntime:
@@ -79,6 +83,9 @@ class SwimmerRuntime:
         self.gait_error = ""
         self.gait_changes = 0
         self.gait_change_latency = 0.0
+        #: simulated seconds the capped ticks did not cover (real_time_factor too high)
+        self.behind = 0.0
+        self._behind_reported = 0.0
         #: configuration to put back in the parameters after a failed gait change
         self.revert: SwimmerConfig | None = None
         self.on_gait_change: Callable[[PreparedGait], None] | None = None
@@ -172,7 +179,12 @@ class SwimmerRuntime:
             start = time.perf_counter()
             self._take_change()
             previous, now, skipped = self.clock.advance()
-            self.sim.advance(self.clock.sim_time() - self.sim.t)
+            need = self.clock.sim_time() - self.sim.t
+            most = self.sim.span(MAX_STEPS_PER_TICK)
+            self.sim.advance(min(need, most))
+            if need > most:  # the schedule goes on from here: real time, not the lost span
+                self.behind += need - most
+                self.clock.anchor(self.clock.rate, self.clock.dt, self.sim.t)
             frame = self._frame(previous, now)
             self.window.tick(time.perf_counter() - start, skipped, frame.flagellum is not None)
             return frame
@@ -225,7 +237,13 @@ class SwimmerRuntime:
             prep, cfg = self.prepared, self.prepared.config
             pending = self.worker.pending
             preparing = "" if pending is None else pending.describe()
+            behind, self._behind_reported = self.behind - self._behind_reported, self.behind
+            slow = "" if behind <= 0 else (
+                f"real_time_factor {self.config.run.real_time_factor:g} needs more than "
+                f"{MAX_STEPS_PER_TICK} integration steps per tick: running at "
+                f"{figures['real_time_factor']:.3g}x real time")
             level, message = status(paused=self.paused, overruns=figures["overruns_window"],
+                                    slow=slow,
                                     window=figures["window_s"], dimensionless=cfg.dimensionless,
                                     gait_error=self.gait_error, bag_error=bag_error,
                                     preparing=preparing,
@@ -235,6 +253,7 @@ class SwimmerRuntime:
                 **{k: v for k, v in figures.items() if k != "window_s"},
                 "real_time_factor_target": self.config.run.real_time_factor,
                 "overruns_total": self.clock.overruns,
+                "sim_time_behind_s": self.behind,
                 "solve_time_s": prep.prepare_time,
                 "gait_changes": self.gait_changes,
                 "gait_change_latency_s": self.gait_change_latency,

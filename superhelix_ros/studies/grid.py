@@ -24,6 +24,9 @@ __all__ = ["AXES", "parse_axis", "expand", "point_key"]
 
 #: Names that may be gridded or fixed.
 AXES = (*GAIT_FIELDS, "eps")
+#: Most points one sweep may have: each is a certified solve of about a second, so this is
+#: already weeks of work on one machine, and the grid and its results fit in memory.
+MAX_POINTS = 100_000
 
 
 def parse_axis(text: str) -> tuple[str, list[float]]:
@@ -36,15 +39,19 @@ def parse_axis(text: str) -> tuple[str, list[float]]:
     try:
         if ":" in spec:
             start, stop, count = spec.split(":")
-            n = int(count)
+            lo, hi, n = float(start), float(stop), int(count)
             if n < 1:
                 raise ValueError
-            values = np.linspace(float(start), float(stop), n)
         else:
             values = np.array([float(v) for v in spec.split(",")])
     except ValueError:
         raise SuperhelixError(f"--grid {text!r}: values must be START:STOP:COUNT (COUNT >= 1) "
                               "or a comma-separated list of numbers") from None
+    if ":" in spec:
+        if n > MAX_POINTS:
+            raise SuperhelixError(f"--grid {text!r}: COUNT = {n} is out of range: allowed "
+                                  f"1 <= COUNT <= {MAX_POINTS} (points per sweep)")
+        values = np.linspace(lo, hi, n)
     return name, [round(float(v), 12) for v in values]
 
 
@@ -68,6 +75,11 @@ def expand(axes: Iterable[tuple[str, list[float]]], fixed: Mapping[str, float] |
     if "eps" in fixed or "eps" in names:
         if "a" in fixed or "a" in names:
             raise SuperhelixError("give either a or eps, not both")
+    chiralities, models = list(chiralities), list(models)
+    total = len(chiralities) * len(models) * int(np.prod([len(v) for _, v in axes] or [1]))
+    if total > MAX_POINTS:
+        raise SuperhelixError(f"the grid has {total} points: allowed at most {MAX_POINTS} per "
+                              "sweep (fewer values per axis, or several sweeps)")
     points = []
     for chirality, model in itertools.product(chiralities, models):
         for values in itertools.product(*(v for _, v in axes)):

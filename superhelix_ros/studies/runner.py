@@ -112,16 +112,29 @@ def _crashed(point: dict, err: BaseException) -> dict[str, Any]:
     return row
 
 
+def _finished(store: ResultStore, key: str, tol: float) -> bool:
+    """A stored row answers the point: an error row (``--retry-failed`` drops those), or a
+    result certified to ``tol`` or tighter (a rerun with a tighter ``--tol`` recomputes)."""
+    row = store.rows.get(key)
+    if row is None:
+        return False
+    if row["status"] == "error":
+        return True
+    stored = row.get("tolerance")
+    return isinstance(stored, float) and stored <= tol * (1 + 1e-12)
+
+
 def run_sweep(points: Sequence[dict], store: ResultStore, scheduler: str = "local",
               workers: int | None = None, tol: float = TOLERANCE,
               progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
-    """Compute the points not yet in ``store`` and return every point's row in grid order.
+    """Compute the points not yet in ``store`` (or stored at a looser tolerance than ``tol``)
+    and return every point's row in grid order.
     ``scheduler``: 'serial', 'local' (process pool, ``workers`` or all cores) or the address
     of a Dask scheduler."""
     keys = [point_key(p) for p in points]
     if len(set(keys)) != len(keys):
         raise SuperhelixError("the sweep has duplicate points")
-    todo = [p for p, k in zip(points, keys, strict=True) if k not in store.done]
+    todo = [p for p, k in zip(points, keys, strict=True) if not _finished(store, k, tol)]
     # longest first: the last points to finish are short, so no worker idles at the end
     todo.sort(key=estimated_cost, reverse=True)
     done = len(points) - len(todo)

@@ -1,0 +1,171 @@
+"""Everything a damaged MCAP file still holds, for ``superhelix bag repair``.
+
+Three passes, each keeping what the previous ones missed (a message is identified by its
+channel, times and sequence):
+
+1. **scan**: the records in file order up to the first damage (what a plain read gives);
+2. **index**: if the footer and summary are intact, every chunk the summary's chunk index names
+   whose CRC checks, with the schemas and channels of the summary and each metadata record its
+   metadata index names (a damaged record in the data section no longer hides the rest);
+3. **resync**: without a usable summary, every chunk found by searching the bytes for a chunk
+   record whose length, compression and uncompressed CRC check; channels and schemas are taken
+   from the chunks themselves.
+
+A chunk whose CRC fails is skipped and counted; its messages are lost. Messages on a channel
+no surviving record defines cannot be placed and are counted as lost too.
+"""
+
+from __future__ import annotations
+
+import io
+import mmap
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mcap.data_stream import ReadDataStream
+from mcap.reader import make_reader
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+
+__all__ = ["Recovered", "recover"]
+
+_MAGIC = b"\x89MCAP0\r\n"
+_CHUNK_OPCODE = 0x06
+#: Compression names a chunk may carry (anything else is not a chunk).
+_COMPRESSIONS = (b"", b"zstd", b"lz4")
+
+
+@dataclass
+class Recovered:
+    """What survives: schemas and channels by id, metadata records, messages (in the order
+    found), and the report: messages per pass, chunks skipped, messages the summary says the
+    file had (None if unknown) and the passes that ran."""
+
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    metadata: list[Metadata] = field(default_factory=list)
+    messages: list[Message] = field(default_factory=list)
+    found: dict[str, int] = field(default_factory=dict)
+    damaged_chunks: int = 0
+    orphans: int = 0
+    expected: int | None = None
+    complete: bool = True
+    _seen: set = field(default_factory=set, repr=False)
+    _meta_seen: set = field(default_factory=set, repr=False)
+
+    def add(self, record, source: str) -> None:
+        """Keep one record (once)."""
+        if isinstance(record, Schema):
+            self.schemas.setdefault(record.id, record)
+        elif isinstance(record, Channel):
+            self.channels.setdefault(record.id, record)
+        elif isinstance(record, Metadata):
+            key = (record.name, tuple(sorted(record.metadata.items())))
+            if key not in self._meta_seen:
+                self._meta_seen.add(key)
+                self.metadata.append(record)
+        elif isinstance(record, Message):
+            key = (record.channel_id, record.log_time, record.publish_time, record.sequence)
+            if key not in self._seen:
+                self._seen.add(key)
+                self.messages.append(record)
+                self.found[source] = self.found.get(source, 0) + 1
+
+
+def _scan(path: Path, out: Recovered) -> None:
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, validate_crcs=True).records:
+                out.add(record, "scan")
+        except Exception:  # noqa: BLE001 - any damage ends the plain read
+            out.complete = False
+
+
+def _chunk_records(chunk: Chunk) -> list:
+    return breakup_chunk(chunk, validate_crc=True)
+
+
+def _index(path: Path, out: Recovered) -> bool:
+    """Pass 2; False if the file has no usable summary."""
+    with open(path, "rb") as f:
+        try:
+            summary = make_reader(f).get_summary()
+        except Exception:  # noqa: BLE001 - a damaged footer or summary: no index
+            return False
+        if summary is None:
+            return False
+        if summary.statistics is not None:
+            out.expected = summary.statistics.message_count
+        for schema in summary.schemas.values():
+            out.add(schema, "index")
+        for channel in summary.channels.values():
+            out.add(channel, "index")
+        for index in summary.metadata_indexes:
+            try:
+                f.seek(index.offset)
+                record = next(StreamReader(f, skip_magic=True).records)
+                if isinstance(record, Metadata):
+                    out.add(record, "index")
+            except Exception:  # noqa: BLE001 - this metadata record is damaged
+                pass
+        for index in summary.chunk_indexes:
+            try:
+                f.seek(index.chunk_start_offset + 1 + 8)
+                records = _chunk_records(Chunk.read(ReadDataStream(f)))
+            except Exception:  # noqa: BLE001 - a damaged chunk is skipped
+                out.damaged_chunks += 1
+                continue
+            for record in records:
+                out.add(record, "index")
+    return True
+
+
+def _resync(path: Path, out: Recovered) -> None:
+    """Pass 3: every chunk record in the bytes whose framing and CRC check."""
+    with open(path, "rb") as f:
+        size = f.seek(0, io.SEEK_END)
+        if size < 9:
+            return
+        data = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        try:
+            pos = data.find(bytes([_CHUNK_OPCODE]), len(_MAGIC))
+            while 0 <= pos < size - 9:
+                end = _chunk_at(data, pos, size, out)
+                pos = data.find(bytes([_CHUNK_OPCODE]), end if end else pos + 1)
+        finally:
+            data.close()
+
+
+def _chunk_at(data: mmap.mmap, pos: int, size: int, out: Recovered) -> int | None:
+    """If a valid chunk record starts at ``pos``, keep its records and return its end."""
+    (length,) = struct.unpack_from("<Q", data, pos + 1)
+    body = pos + 9
+    if length < 40 or body + length > size:
+        return None
+    (comp_len,) = struct.unpack_from("<I", data, body + 28)
+    if comp_len > 4 or bytes(data[body + 32:body + 32 + comp_len]) not in _COMPRESSIONS:
+        return None
+    try:
+        chunk = Chunk.read(ReadDataStream(io.BytesIO(data[body:body + length])))
+        records = _chunk_records(chunk)
+    except Exception:  # noqa: BLE001 - not a chunk, or a damaged one
+        return None
+    for record in records:
+        out.add(record, "resync")
+    return body + length
+
+
+def recover(path: Path) -> Recovered:
+    """Run the passes of the module docstring on one MCAP file."""
+    out = Recovered()
+    _scan(path, out)
+    if out.complete:
+        return out
+    if not _index(path, out):
+        _resync(path, out)
+    known = set(out.channels)
+    kept = [m for m in out.messages if m.channel_id in known]
+    out.orphans = len(out.messages) - len(kept)
+    out.messages = sorted(kept, key=lambda m: m.log_time)
+    return out

@@ -1,0 +1,63 @@
+"""Entry points of the ROS executables that own SIGINT and SIGTERM from their first instant.
+
+Importing rclpy, the message packages and the node takes about 0.3 s; a signal in that time
+used to kill the process with the default handler (exit -15, no bag). These functions install
+the handlers first (this module imports only the standard library) and then import the
+executable, whose :func:`~.process.run` takes the same event: a signal during start-up lets the
+node start and stop at once, exit 0, a recording finished.
+
+``python -m superhelix_ros.ros.launch swimmer_node|bag_recorder|bag_player ARGS`` does the same.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+
+__all__ = ["swimmer_node", "bag_recorder", "bag_player", "early_stop"]
+
+
+def early_stop() -> threading.Event:
+    """An event set by SIGINT or SIGTERM, installed before anything heavy is imported."""
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
+def swimmer_node(argv: list[str] | None = None) -> int:
+    """``swimmer_node``: see :func:`superhelix_ros.ros.node.main`."""
+    stop = early_stop()
+    from .node import main
+
+    return main(argv, stop=stop)
+
+
+def bag_recorder(argv: list[str] | None = None) -> int:
+    """``bag_recorder``: see :func:`superhelix_ros.ros.recorder.main`."""
+    stop = early_stop()
+    from .recorder import main
+
+    return main(argv, stop=stop)
+
+
+def bag_player(argv: list[str] | None = None) -> int:
+    """``bag_player``: see :func:`superhelix_ros.ros.player.main`."""
+    stop = early_stop()
+    from .player import main
+
+    return main(argv, stop=stop)
+
+
+EXECUTABLES = {"swimmer_node": swimmer_node, "bag_recorder": bag_recorder,
+               "bag_player": bag_player}
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2 or sys.argv[1] not in EXECUTABLES:
+        print(f"usage: python -m superhelix_ros.ros.launch {{{','.join(EXECUTABLES)}}} ARGS",
+              file=sys.stderr)
+        sys.exit(2)
+    name = sys.argv.pop(1)
+    sys.argv[0] = name
+    sys.exit(EXECUTABLES[name]())
