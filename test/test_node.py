@@ -369,3 +369,31 @@ def test_falling_behind_counts_overruns_and_never_publishes_a_stale_state(graph)
     gap = int(np.argmax(np.diff(stamps)))
     assert np.diff(stamps)[gap] >= 0.19  # the skipped ticks were skipped, not sent late
     assert np.all(np.delete(np.diff(stamps), gap) < 0.05)
+
+
+def test_hundreds_of_random_live_parameter_requests_leave_the_node_alive_and_valid(graph):
+    """A seeded fuzz of ~/set_parameters (issue 13): random names (one undeclared) and values
+    of every type, valid and not; each request is answered, a refusal gives its reason, and
+    afterwards the node publishes and its parameters are one valid configuration."""
+    from superhelix_ros.runtime.parameters import PARAMETERS
+
+    swimmer, mon = start(graph)
+    client = AsyncParameterClient(mon, "swimmer")
+    assert client.wait_for_services(10.0)
+    names = [n for n in PARAMETERS if n != "bag_path"] + ["bogus"]  # no files from a fuzz
+    values = [0, -1, 3, 2.5, 0.3, 1e300, float("nan"), float("inf"), -0.0, True, "same",
+              "opposite", "lygaeus", "custom", "x", "", [1.0, 2.0], 1e-12, 500, 1e-3]
+    rng = np.random.default_rng(7)
+    refused = 0
+    for _ in range(200):
+        name = str(rng.choice(names))
+        param = Parameter(name, value=values[int(rng.integers(len(values)))])
+        (result,) = graph.wait(client.set_parameters([param]), timeout=20).results
+        assert result.successful or result.reason, (name, param.value)
+        refused += not result.successful
+    assert 20 < refused < 200  # both kinds were exercised
+    graph.wait(client.set_parameters([Parameter("publish_rate", value=200.0),
+                                      Parameter("real_time_factor", value=1.0)]), timeout=20)
+    after = time.monotonic()
+    assert mon.wait_for("/swimmer/pose", 20, after=after, timeout=60)
+    validate({n: swimmer.get_parameter(n).value for n in PARAMETERS})  # raises if not
