@@ -388,9 +388,16 @@ def test_missing_bag_and_malformed_metadata_yaml_are_errors(tmp_path, capsys):
     assert code == 2 and "does not exist" in err
     d = tmp_path / "dir"
     d.mkdir()
-    (d / "metadata.yaml").write_text("rosbag2_bagfile_information: [oops")
-    code, _, err = run_cli(capsys, "analyze", str(d))
-    assert code == 2 and "malformed" in err
+    for text, words in (("rosbag2_bagfile_information: [oops", "while parsing"),
+                        ("", "(empty)"),
+                        ("rosbag2_bagfile_information:\n  relative_file_paths: 5\n",
+                         "relative_file_paths = 5: allowed a list of file names"),
+                        ("rosbag2_bagfile_information: {}\n", "missing key")):
+        (d / "metadata.yaml").write_text(text)
+        for command in (["analyze", str(d)], ["bag", "repair", str(d)]):
+            code, _, err = run_cli(capsys, *command)
+            lines = err.strip().splitlines()
+            assert code == 2 and len(lines) == 1 and "malformed" in err and words in err, err
 
 
 def test_cli_module_is_importable_without_ros_for_the_core_commands():

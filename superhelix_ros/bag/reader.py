@@ -81,11 +81,25 @@ def bag_files(path: str | os.PathLike) -> list[Path]:
         return [path]
     meta = path / "metadata.yaml"
     if meta.is_file():
+        info = None
         try:
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-            names = info["relative_file_paths"]
+            info = yaml.safe_load(meta.read_text(errors="replace"))
+            names = info["rosbag2_bagfile_information"]["relative_file_paths"]
         except (yaml.YAMLError, KeyError, TypeError) as err:
-            raise BagError(f"malformed {meta}: {err}") from None
+            if isinstance(err, yaml.YAMLError):
+                reason = str(err).splitlines()[0]
+            elif info is None:
+                reason = "empty"
+            elif isinstance(err, KeyError):
+                reason = f"missing key {err}"
+            else:
+                reason = str(err)
+            raise BagError(f"malformed {meta} ({reason}): allowed a rosbag2 metadata.yaml "
+                           "with rosbag2_bagfile_information.relative_file_paths, a list of "
+                           "file names") from None
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise BagError(f"malformed {meta}: relative_file_paths = {names!r}: allowed a list "
+                           "of file names")
         files = [path / Path(n).name for n in names]
     else:
         files = sorted(path.glob("*.mcap"))
