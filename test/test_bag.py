@@ -406,3 +406,20 @@ def test_cli_module_is_importable_without_ros_for_the_core_commands():
     code = ("import sys, superhelix_ros.cli; "
             "assert 'rclpy' not in sys.modules, 'cli pulled in rclpy'")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_topic_of_the_wrong_type_is_refused_naming_the_fitting_ones(tmp_path, capsys):
+    path = straight_run(tmp_path / "run.mcap", n=20)
+    for flag, topic, words in (("--pose-topic", "/swimmer/flagellum", "(/swimmer/pose)"),
+                               ("--twist-topic", "/swimmer/pose", "(/swimmer/twist)")):
+        code, _, err = run_cli(capsys, "analyze", str(path), flag, topic)
+        lines = err.strip().splitlines()
+        assert code == 2 and lines[-1].startswith("superhelix: error: ") and words in err
+        assert "Traceback" not in err and "allowed a topic of type" in err
+
+
+def test_a_plot_name_without_suffix_is_reported_as_the_file_written(tmp_path, capsys):
+    path = straight_run(tmp_path / "run.mcap", n=20)
+    code, out, _ = run_cli(capsys, "analyze", str(path), "--plot", str(tmp_path / "fig"))
+    assert code == 0 and f"plot         {tmp_path / 'fig.png'}" in out
+    assert (tmp_path / "fig.png").is_file()

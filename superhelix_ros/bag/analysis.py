@@ -99,10 +99,15 @@ def load(path: str | os.PathLike, pose_topic: str | None = None,
     pose_topic = _pick(types, POSE_TYPES, pose_topic)
     twist_topic = _pick(types, TWIST_TYPES, twist_topic)
     cloud_topic = _pick(types, (CLOUD_TYPE,), None)
-    for topic, what in ((pose_topic, "pose"), (twist_topic, "twist")):
+    for topic, what, kinds in ((pose_topic, "pose", POSE_TYPES),
+                               (twist_topic, "twist", TWIST_TYPES)):
         if topic and topic not in types:
             raise BagError(f"{what} topic {topic} is not in {path}: allowed "
                            f"{', '.join(sorted(types)) or 'none'}")
+        if topic and types[topic] not in kinds:
+            fitting = sorted(t for t, ty in types.items() if ty in kinds)
+            raise BagError(f"{what} topic {topic} is a {types[topic]}: allowed a topic of type "
+                           f"{' or '.join(kinds)} ({', '.join(fitting) or 'none in this bag'})")
     poses, twists, cloud_msgs = [], [], []
     first = last = None
     bad: dict[str, int] = {}
@@ -332,6 +337,8 @@ def plot(data: BagData, out: str | os.PathLike, summary: dict[str, Any] | None =
     fig.text(0.5, 0.01, caption, ha="center", fontsize=9)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     out = Path(out)
+    if not out.suffix:  # matplotlib adds .png: report the file it writes
+        out = out.with_name(out.name + ".png")
     try:
         fig.savefig(out, dpi=110)
     except OSError as err:
