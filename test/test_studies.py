@@ -242,3 +242,14 @@ def test_a_rerun_with_a_tighter_tolerance_recomputes_the_rows_a_looser_one_left(
     assert all(r["tolerance"] == 1e-2 for r in loose)
     assert all(r["tolerance"] == 1e-6 and r["error_estimate"] <= 1e-6 for r in tight)
     assert [r["wall_time"] for r in again] == [r["wall_time"] for r in tight]  # kept, not redone
+
+
+def test_a_results_line_of_undecodable_bytes_is_skipped_not_a_traceback(tmp_path):
+    points = expand([parse_axis("R=1.5,2")], {"K": 0.2, "r": 0.3, "N": 2.0, "a": 0.3},
+                    models=("rft",))
+    path = tmp_path / "s.csv"
+    first = run_sweep(points, ResultStore(path), "serial")
+    with open(path, "ab") as f:
+        f.write(b"\xff\xfe,garbage\n")
+    store = ResultStore(path)
+    assert store.skipped == 1 and set(store.rows) == {r["key"] for r in first}

@@ -58,7 +58,7 @@ def read_rows(path: str | os.PathLike) -> tuple[list[dict[str, Any]], int]:
     path = Path(path)
     if not path.exists():
         return [], 0
-    text = path.read_text()
+    text = path.read_text(errors="replace")  # a line of undecodable bytes is skipped below
     lines = text.splitlines(keepends=True)
     if not lines:
         return [], 0
