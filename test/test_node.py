@@ -397,3 +397,22 @@ def test_hundreds_of_random_live_parameter_requests_leave_the_node_alive_and_val
     after = time.monotonic()
     assert mon.wait_for("/swimmer/pose", 20, after=after, timeout=60)
     validate({n: swimmer.get_parameter(n).value for n in PARAMETERS})  # raises if not
+
+
+def test_an_unknown_parameter_is_refused_naming_the_allowed_ones(graph):
+    swimmer, mon = start(graph)
+    client = AsyncParameterClient(mon, "swimmer")
+    assert client.wait_for_services(10.0)
+    (result,) = graph.wait(client.set_parameters([Parameter("bogus", value=3.0)])).results
+    assert not result.successful and "unknown parameter bogus: allowed species" in result.reason
+    assert not swimmer.has_parameter("bogus")
+
+
+def test_a_params_file_for_another_node_is_named_in_a_warning(tmp_path):
+    params = tmp_path / "other.yaml"
+    params.write_text("other_node:\n  ros__parameters:\n    species: lygaeus\n")
+    out = subprocess.run([sys.executable, "-m", "superhelix_ros.ros.launch", "swimmer_node",
+                          "--duration", "0.5", "--ros-args", "--params-file", str(params)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert f"{params} has parameters for other_node but none for this node" in out.stderr

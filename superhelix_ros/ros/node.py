@@ -80,6 +80,9 @@ class SwimmerNode(Node):
     """The swimmer node (see the module docstring)."""
 
     def __init__(self, **node_kwargs: Any) -> None:
+        # undeclared names reach _on_set, whose whole-set check names them and lists the
+        # allowed ones (rclpy's own refusal reads "undeclared parameter(s): []")
+        node_kwargs.setdefault("allow_undeclared_parameters", True)
         super().__init__("swimmer", **node_kwargs)
         self._declare_parameters()
         unknown = sorted(set(self._parameter_overrides) - set(PARAMETERS) - BUILTIN)
@@ -142,6 +145,12 @@ class SwimmerNode(Node):
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
         """Whole-set validation: the merged parameter set must give a runnable configuration."""
+        unknown = sorted({p.name for p in params} - set(PARAMETERS) - BUILTIN)
+        if unknown:
+            reason = (f"unknown parameter {', '.join(unknown)}: allowed "
+                      f"{', '.join(PARAMETERS)}")
+            self.get_logger().warning(f"parameter change rejected: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
         try:
             candidate = validate(self._values(params))
             path = candidate.run.bag_path
@@ -285,12 +294,33 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_params_files(argv: list[str], node: str = "swimmer") -> None:
+    """Warn (one line each) about a ``--params-file`` that holds no parameters for this node:
+    rclpy ignores such a file without a word."""
+    import yaml
+
+    paths = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--params-file"]
+    for path in paths:
+        try:
+            with open(path) as f:
+                data = yaml.safe_load(f)
+        except (OSError, yaml.YAMLError):
+            continue  # rclpy reports these itself
+        if not isinstance(data, dict):
+            continue
+        names = [str(k) for k in data]
+        if not any(k in ("/**", node, f"/{node}") or k.endswith(f"/{node}") for k in names):
+            print(f"swimmer_node: warning: {path} has parameters for {', '.join(names)} but none "
+                  f"for this node ({node} or /**): they are ignored", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> int:
     """Entry point of ``swimmer_node``: run until SIGINT/SIGTERM (or --duration), exit 0;
     a configuration error prints one line and exits 2. ``stop``: see :func:`.process.run`."""
     from ..blas import use_one_blas_thread
 
     opts, argv = parse_args(_parser(), argv)
+    _check_params_files(argv)
     use_one_blas_thread()
     sys.setswitchinterval(5e-4)  # the solver thread must not hold the GIL for long
     overrides = [] if opts.bag is None else [Parameter("bag_path", value=opts.bag)]
