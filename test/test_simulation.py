@@ -307,3 +307,10 @@ def test_an_ordinary_real_time_factor_is_not_capped():
         clock["t"] += 1 / 200
         runtime.tick()
     assert runtime.behind == 0.0 and runtime.sim.t == pytest.approx(20 / 200)
+
+
+def test_a_trail_too_costly_to_publish_is_refused_naming_the_budget():
+    with pytest.raises(ConfigError, match=r"path_rate x path_length = 200 x 100000 = 2e\+07 "
+                                          r"poses per second is out of range: allowed <= 20000"):
+        validate(defaults() | {"path_rate": 200.0, "path_length": 100000})
+    validate(defaults() | {"path_rate": 10.0, "path_length": 2000})  # within the budget

@@ -128,6 +128,12 @@ def _scales(values: Mapping[str, Any], gait: Gait) -> tuple[Gait, Scales, bool]:
     return gait, Scales(1.0, 1.0), True
 
 
+#: Most trail poses the node may serialise per second (path_rate × path_length): one pose of
+#: a nav_msgs/Path costs about 4.4 µs to serialise (a 20 000-pose path 88 ms), so this is about
+#: 9 % of a core; at 200 Hz × 100 000 the pose rate fell from 200 to 70 Hz. Default 10 × 500.
+MAX_TRAIL_RATE = 20_000
+
+
 def validate(values: Mapping[str, Any]) -> SwimmerConfig:
     """Check a whole parameter set (types, ranges, then cross-field: the gait, ε, the
     resolution) and build the configuration; raises ConfigError naming the value and limit."""
@@ -149,6 +155,11 @@ def validate(values: Mapping[str, Any]) -> SwimmerConfig:
     except SuperhelixError as err:
         raise ConfigError(str(err)) from None
     run = RunSettings(**{name: vals[name] for name in RunSettings.__dataclass_fields__})
+    trail = run.path_rate * run.path_length
+    if trail > MAX_TRAIL_RATE:
+        raise ConfigError(f"path_rate x path_length = {run.path_rate:g} x {run.path_length} = "
+                          f"{trail:g} poses per second is out of range: allowed <= "
+                          f"{MAX_TRAIL_RATE:g} (every path message carries the whole trail)")
     return SwimmerConfig(gait, vals["model"], resolution, scales, dimensionless, run, vals)
 
 
