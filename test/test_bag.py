@@ -374,9 +374,9 @@ def test_malformed_bag_gives_one_line_and_exit_2(tmp_path, capsys, content, word
     for command in (["analyze", str(path)], ["bag", "repair", str(path), "-o",
                                             str(tmp_path / "o.mcap")]):
         code, _, err = run_cli(capsys, *command)
-        if command[0] == "bag" and words != "not an MCAP file":
-            assert code == 0  # repair writes the (empty) readable part
-            continue
+        if command[0] == "bag":
+            words = "no intact record to recover: nothing written"
+            assert not (tmp_path / "o.mcap").exists()
         assert code == 2, err
         lines = err.strip().splitlines()
         assert lines[-1].startswith("superhelix: error: ") and words in err
@@ -423,3 +423,50 @@ def test_a_plot_name_without_suffix_is_reported_as_the_file_written(tmp_path, ca
     code, out, _ = run_cli(capsys, "analyze", str(path), "--plot", str(tmp_path / "fig"))
     assert code == 0 and f"plot         {tmp_path / 'fig.png'}" in out
     assert (tmp_path / "fig.png").is_file()
+
+
+def _mcap_with_equal_messages(path: Path, n: int = 100) -> Path:
+    """A valid MCAP from a writer that leaves the sequence 0: pairs of equal-keyed messages."""
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("geometry_msgs/msg/PoseStamped", "ros2msg",
+                                message_definition("geometry_msgs/msg/PoseStamped").encode())
+        cid = w.register_channel("/swimmer/pose", "cdr", sid)
+        for i in range(n):
+            data = serialize_message(pose_stamped(i * 0.01, np.zeros(3), np.array([1.0, 0, 0, 0])))
+            w.add_message(cid, 1000 + i // 2, data, 1000 + i // 2, sequence=0)
+        w.finish()
+    return path
+
+
+def test_repair_keeps_equal_messages_of_a_whole_file_and_of_a_damaged_one(tmp_path):
+    whole = _mcap_with_equal_messages(tmp_path / "same.mcap")
+    target, _, found = repair(whole)
+    assert found.complete and open_bag(target).counts["/swimmer/pose"] == 100
+    data = whole.read_bytes()
+    (tmp_path / "magic.mcap").write_bytes(b"\x00" + data[1:])  # one bad byte in the magic
+    target, _, found = repair(tmp_path / "magic.mcap")
+    assert open_bag(target).counts["/swimmer/pose"] == 100 and "scan" not in found.found
+
+
+def test_a_deleted_chunk_is_reported_lost_and_a_directory_is_repaired_beside_it(tmp_path):
+    from mcap.reader import make_reader
+
+    path = straight_run(tmp_path / "run.mcap", n=300, flush_interval=0.0, chunk_size=4096)
+    data = path.read_bytes()
+    chunks = sorted(c.chunk_start_offset for c in make_reader(io.BytesIO(data))
+                    .get_summary().chunk_indexes)
+    cut = data[:chunks[3]] + data[chunks[4]:]  # one chunk gone, the summary intact
+    (tmp_path / "del.mcap").write_bytes(cut)
+    _, _, found = repair(tmp_path / "del.mcap")
+    assert not found.complete and found.expected - len(found.messages) > 0
+    folder = tmp_path / "nd"
+    folder.mkdir()
+    (folder / "a.mcap").write_bytes(data)
+    target, _, _ = repair(folder)
+    assert target == tmp_path / "nd.repaired.mcap" and sorted(os.listdir(folder)) == ["a.mcap"]
+    with pytest.raises(BagError, match="--in-place takes an MCAP file, not the bag directory"):
+        repair(folder, in_place=True)

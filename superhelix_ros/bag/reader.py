@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -213,38 +214,55 @@ def decode(msg: BagMessage) -> Any:
                        f"{msg.type_name}: {err}") from None
 
 
-def repaired_name(source: Path) -> Path:
-    """Where ``bag repair`` writes by default: ``NAME.repaired.mcap`` beside the input."""
-    stem = source.name[:-5] if source.name.endswith(".mcap") else source.name
-    return source.with_name(stem + ".repaired.mcap")
+def repaired_name(path: Path) -> Path:
+    """Where ``bag repair`` writes by default: ``NAME.repaired.mcap`` beside the input file,
+    or beside a bag directory (never inside it, where it would join the bag)."""
+    path = Path(path)
+    stem = path.name[:-5] if path.name.endswith(".mcap") else path.name
+    return path.with_name(stem + ".repaired.mcap")
 
 
 def repair(path: str | os.PathLike, output: str | os.PathLike | None = None,
            in_place: bool = False) -> tuple[Path, Bag, Recovered]:
     """Rewrite a damaged or truncated bag file with everything :func:`~.recovery.recover`
-    finds and a proper summary and footer. The input is never modified unless ``in_place``:
-    by default the result goes to :func:`repaired_name`, or to ``output``; an existing output
-    is refused. In place, the result is written beside the input, read back and checked, and
-    only then moved over it."""
+    finds and a proper summary and footer. The input is never modified unless ``in_place``
+    (an MCAP file, not a bag directory; a symbolic link's target is replaced): by default the
+    result goes to :func:`repaired_name`, or to ``output``; an existing output is refused. In
+    place, the result is written beside the input, read back and checked, and only then moved
+    over it. A file in which nothing at all can be recovered is refused and nothing written."""
     files = bag_files(path)
     if len(files) != 1:
         raise BagError(f"repair takes one MCAP file; {path} has {len(files)}")
-    source = files[0]
-    with open(source, "rb") as f:
-        if f.read(8) != _MAGIC:
-            raise BagError(f"{source} is not an MCAP file (bad magic)")
     if in_place and output is not None:
         raise BagError("repair: give either an output (-o) or --in-place, not both")
-    target = source if in_place else Path(output) if output is not None else repaired_name(source)
+    if in_place and Path(path).is_dir():
+        raise BagError(f"repair --in-place takes an MCAP file, not the bag directory {path} "
+                       "(its metadata.yaml would no longer match): give -o instead")
+    source = files[0].resolve() if in_place else files[0]
+    target = source if in_place else Path(output) if output is not None else repaired_name(
+        Path(path))
     if not in_place and (target.exists() or target.is_symlink()):
         raise BagError(f"{target} already exists: repair never overwrites (remove it, give "
                        "another -o, or use --in-place to replace the input)")
+    with open(source, "rb") as f:
+        magic = f.read(8) == _MAGIC
     found = recover(source)
-    plain = open_bag(path)  # for its warnings: what a plain read meets
-    bag = Bag(Path(path), files, warnings=plain.warnings, complete=found.complete)
-    tmp = target.with_name(target.name + ".repair")
+    if not found.channels and not found.messages:
+        what = "not an MCAP file (bad magic)" if not magic else "an MCAP file"
+        raise BagError(f"{source} is {what} with no intact record to recover: nothing written")
     try:
-        with open(tmp, "wb") as out:
+        warnings = open_bag(path).warnings  # what a plain read meets
+    except BagError as err:
+        warnings = [str(err)]
+    bag = Bag(Path(path), files, warnings=warnings, complete=found.complete)
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".repair",
+                                    dir=target.parent)
+    except OSError as err:
+        raise BagError(f"cannot write the repaired bag {target}: {err.strerror}") from None
+    tmp = Path(name)
+    try:
+        with os.fdopen(fd, "wb") as out:
             writer = Writer(out, compression=CompressionType.ZSTD)
             writer.start(profile="ros2", library="superhelix_ros repair")
             schema_ids = {sid: writer.register_schema(s.name, s.encoding, s.data)
@@ -263,8 +281,8 @@ def repair(path: str | os.PathLike, output: str | os.PathLike | None = None,
             writer.finish()
         check = open_bag(tmp)
         if not check.complete or sum(check.counts.values()) != len(found.messages):
-            raise BagError(f"the repaired copy {tmp} did not read back whole; {source} is "
-                           "left as it was")
+            raise BagError(f"the repaired copy of {source} did not read back whole; the input "
+                           "is left as it was")
         os.replace(tmp, target)
     except OSError as err:
         raise BagError(f"cannot write the repaired bag {target}: {err.strerror}") from None

@@ -1,7 +1,9 @@
 """Everything a damaged MCAP file still holds, for ``superhelix bag repair``.
 
-Three passes, each keeping what the previous ones missed (a message is identified by its
-channel, times and sequence):
+Three passes, each keeping what the previous ones missed. A message is identified by its
+channel, times and sequence, counted with multiplicity: a file may hold equal messages (a writer
+that leaves the sequence 0), and a later pass keeps a message only beyond the copies already
+kept, so nothing whole is ever thinned out.
 
 1. **scan**: the records in file order up to the first damage (what a plain read gives);
 2. **index**: if the footer and summary are intact, every chunk the summary's chunk index names
@@ -20,12 +22,13 @@ from __future__ import annotations
 import io
 import mmap
 import struct
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
-from mcap.records import Channel, Chunk, Message, Metadata, Schema
+from mcap.records import Channel, Chunk, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 __all__ = ["Recovered", "recover"]
@@ -51,11 +54,20 @@ class Recovered:
     orphans: int = 0
     expected: int | None = None
     complete: bool = True
-    _seen: set = field(default_factory=set, repr=False)
+    _kept: Counter = field(default_factory=Counter, repr=False)
+    _pass: Counter = field(default_factory=Counter, repr=False)
+    _source: str = field(default="", repr=False)
     _meta_seen: set = field(default_factory=set, repr=False)
 
+    def start(self, source: str) -> None:
+        """Begin a pass: its messages are matched against the copies kept so far."""
+        self._source, self._pass = source, Counter()
+
     def add(self, record, source: str) -> None:
-        """Keep one record (once)."""
+        """Keep one record (schemas, channels and metadata once; a message when this pass has
+        seen more copies of it than were already kept)."""
+        if source != self._source:
+            self.start(source)
         if isinstance(record, Schema):
             self.schemas.setdefault(record.id, record)
         elif isinstance(record, Channel):
@@ -67,8 +79,9 @@ class Recovered:
                 self.metadata.append(record)
         elif isinstance(record, Message):
             key = (record.channel_id, record.log_time, record.publish_time, record.sequence)
-            if key not in self._seen:
-                self._seen.add(key)
+            self._pass[key] += 1
+            if self._pass[key] > self._kept[key]:
+                self._kept[key] += 1
                 self.messages.append(record)
                 self.found[source] = self.found.get(source, 0) + 1
 
@@ -77,6 +90,8 @@ def _scan(path: Path, out: Recovered) -> None:
     with open(path, "rb") as f:
         try:
             for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Statistics):  # the summary's count, met on the way
+                    out.expected = record.message_count
                 out.add(record, "scan")
         except Exception:  # noqa: BLE001 - any damage ends the plain read
             out.complete = False
@@ -156,12 +171,27 @@ def _chunk_at(data: mmap.mmap, pos: int, size: int, out: Recovered) -> int | Non
     return body + length
 
 
+def _expected(path: Path) -> int | None:
+    """The message count the file's summary states (None without a readable one)."""
+    with open(path, "rb") as f:
+        try:
+            summary = make_reader(f).get_summary()
+        except Exception:  # noqa: BLE001 - no usable footer or summary
+            return None
+    stats = None if summary is None else summary.statistics
+    return None if stats is None else stats.message_count
+
+
 def recover(path: Path) -> Recovered:
-    """Run the passes of the module docstring on one MCAP file."""
+    """Run the passes of the module docstring on one MCAP file. A plain read that ends
+    cleanly but holds fewer messages than the summary states counts as damaged too."""
     out = Recovered()
     _scan(path, out)
-    if out.complete:
+    stated = _expected(path)
+    out.expected = stated if stated is not None else out.expected
+    if out.complete and (out.expected is None or len(out.messages) >= out.expected):
         return out
+    out.complete = False
     if not _index(path, out):
         _resync(path, out)
     known = set(out.channels)
