@@ -430,7 +430,6 @@ def _delegate(command: str, rest: list[str]) -> int:
     return recorder_main([prog, *rest], prog=prog)
 
 
-
 class OneLineParser(argparse.ArgumentParser):
     """argparse with the package's error form: one line ``superhelix: error: …`` (naming the
     command whose ``--help`` explains it) and exit 2, not the whole usage block."""

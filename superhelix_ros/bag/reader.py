@@ -25,12 +25,10 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from .errors import BagError
-from .recovery import Recovered, recover
+from .recovery import MAGIC, Recovered, recover
 
 __all__ = ["BagMessage", "Bag", "open_bag", "bag_files", "message_class", "decode", "repair",
            "repaired_name", "DECODABLE_ENCODINGS"]
-
-_MAGIC = b"\x89MCAP0\r\n"
 
 DECODABLE_ENCODINGS = ("ros2msg", "ros2idl")
 
@@ -116,7 +114,7 @@ def _records(bag: Bag, file: Path) -> Iterator[Any]:
     """Records of one file; a truncated or corrupt tail ends the scan with a warning."""
     with open(file, "rb") as f:
         head = f.read(8)
-        if head != _MAGIC:
+        if head != MAGIC:
             raise BagError(f"{file} is not an MCAP file (bad magic {head[:8]!r})")
         f.seek(0)
         reader = StreamReader(f, validate_crcs=True)
@@ -128,7 +126,7 @@ def _records(bag: Bag, file: Path) -> Iterator[Any]:
         except Exception as err:  # noqa: BLE001 - any damage ends the scan, reported
             bag.complete = False
             f.seek(-8, os.SEEK_END)
-            footer = f.read(8) == _MAGIC
+            footer = f.read(8) == MAGIC
             what = (f"is damaged after record {count} ({type(err).__name__})" if footer
                     else "ends early (no footer: the recording was interrupted)")
             warning = (f"{file.name} {what}; read the {count} records before it "
@@ -245,7 +243,7 @@ def repair(path: str | os.PathLike, output: str | os.PathLike | None = None,
         raise BagError(f"{target} already exists: repair never overwrites (remove it, give "
                        "another -o, or use --in-place to replace the input)")
     with open(source, "rb") as f:
-        magic = f.read(8) == _MAGIC
+        magic = f.read(8) == MAGIC
     found = recover(source)
     if not found.channels and not found.messages:
         what = "not an MCAP file (bad magic)" if not magic else "an MCAP file"

@@ -27,13 +27,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mcap.data_stream import ReadDataStream
-from mcap.reader import make_reader
+from mcap.reader import Summary, make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-__all__ = ["Recovered", "recover"]
+__all__ = ["MAGIC", "Recovered", "recover"]
 
-_MAGIC = b"\x89MCAP0\r\n"
+#: The 8 bytes an MCAP file starts and ends with.
+MAGIC = b"\x89MCAP0\r\n"
 _CHUNK_OPCODE = 0x06
 #: Compression names a chunk may carry (anything else is not a chunk).
 _COMPRESSIONS = (b"", b"zstd", b"lz4")
@@ -59,15 +60,11 @@ class Recovered:
     _source: str = field(default="", repr=False)
     _meta_seen: set = field(default_factory=set, repr=False)
 
-    def start(self, source: str) -> None:
-        """Begin a pass: its messages are matched against the copies kept so far."""
-        self._source, self._pass = source, Counter()
-
     def add(self, record, source: str) -> None:
         """Keep one record (schemas, channels and metadata once; a message when this pass has
         seen more copies of it than were already kept)."""
-        if source != self._source:
-            self.start(source)
+        if source != self._source:  # a new pass, matched against the copies kept so far
+            self._source, self._pass = source, Counter()
         if isinstance(record, Schema):
             self.schemas.setdefault(record.id, record)
         elif isinstance(record, Channel):
@@ -101,17 +98,18 @@ def _chunk_records(chunk: Chunk) -> list:
     return breakup_chunk(chunk, validate_crc=True)
 
 
-def _index(path: Path, out: Recovered) -> bool:
-    """Pass 2; False if the file has no usable summary."""
+def _summary(path: Path) -> Summary | None:
+    """The file's summary section (None without a readable footer and summary)."""
     with open(path, "rb") as f:
         try:
-            summary = make_reader(f).get_summary()
+            return make_reader(f).get_summary()
         except Exception:  # noqa: BLE001 - a damaged footer or summary: no index
-            return False
-        if summary is None:
-            return False
-        if summary.statistics is not None:
-            out.expected = summary.statistics.message_count
+            return None
+
+
+def _index(path: Path, out: Recovered, summary: Summary) -> None:
+    """Pass 2, on the file's intact ``summary``."""
+    with open(path, "rb") as f:
         for schema in summary.schemas.values():
             out.add(schema, "index")
         for channel in summary.channels.values():
@@ -133,7 +131,6 @@ def _index(path: Path, out: Recovered) -> bool:
                 continue
             for record in records:
                 out.add(record, "index")
-    return True
 
 
 def _resync(path: Path, out: Recovered) -> None:
@@ -144,7 +141,7 @@ def _resync(path: Path, out: Recovered) -> None:
             return
         data = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
         try:
-            pos = data.find(bytes([_CHUNK_OPCODE]), len(_MAGIC))
+            pos = data.find(bytes([_CHUNK_OPCODE]), len(MAGIC))
             while 0 <= pos < size - 9:
                 end = _chunk_at(data, pos, size, out)
                 pos = data.find(bytes([_CHUNK_OPCODE]), end if end else pos + 1)
@@ -171,28 +168,20 @@ def _chunk_at(data: mmap.mmap, pos: int, size: int, out: Recovered) -> int | Non
     return body + length
 
 
-def _expected(path: Path) -> int | None:
-    """The message count the file's summary states (None without a readable one)."""
-    with open(path, "rb") as f:
-        try:
-            summary = make_reader(f).get_summary()
-        except Exception:  # noqa: BLE001 - no usable footer or summary
-            return None
-    stats = None if summary is None else summary.statistics
-    return None if stats is None else stats.message_count
-
-
 def recover(path: Path) -> Recovered:
     """Run the passes of the module docstring on one MCAP file. A plain read that ends
     cleanly but holds fewer messages than the summary states counts as damaged too."""
     out = Recovered()
     _scan(path, out)
-    stated = _expected(path)
-    out.expected = stated if stated is not None else out.expected
+    summary = _summary(path)
+    if summary is not None and summary.statistics is not None:
+        out.expected = summary.statistics.message_count
     if out.complete and (out.expected is None or len(out.messages) >= out.expected):
         return out
     out.complete = False
-    if not _index(path, out):
+    if summary is not None:
+        _index(path, out, summary)
+    else:
         _resync(path, out)
     known = set(out.channels)
     kept = [m for m in out.messages if m.channel_id in known]

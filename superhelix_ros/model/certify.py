@@ -7,8 +7,9 @@ of Ũ and η (the larger) when only that direction is coarsened or refined:
 
 - **modes**: the Galerkin system truncated to each of ``COARSE_MODES`` × M modes on the same
   nodes, the largest change counting (the modes converge in steps and with overshoot, so one
-  close truncation can agree on a plateau). A truncated system is the leading block of the
-  assembled one, so each costs one more LU per time sample and no assembly.
+  close truncation can agree on a plateau). A truncated system is a leading block of the
+  assembled one and shares its block factorisation (:mod:`.blocklu`): no assembly and no
+  extra factorisation flops.
 - **panels**: the quadrature coarsened to ``COARSE_PANELS`` × the panels, same modes, on
   ``PANEL_SAMPLES`` × the time samples (every other one: the quadrature error varies slowly
   over the period and a coarse solve costs nearly a fine one). A coarse quadrature so short
@@ -271,7 +272,7 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
                           if value is not None)
         res = default_resolution(gait.minor_waves, gait.steepness, modes=modes, panels=panels,
                                  time_samples=time_samples)
-    cert = _Certifier(gait, model, float(tol), progress)
+    cert = _Certifier(gait, model, tol, progress)
     history: list[dict] = []
     reason = None
     for count in range(1, MAX_LEVELS + 1):
@@ -326,7 +327,7 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
             unknown = [k for k, v in comps.items() if v is None]
             note = (f"provisional, refining to {tol:g}"
                     + (f" ({', '.join(unknown)} not yet estimated)" if unknown else ""))
-            accuracy = Accuracy(float(tol), comps["modes"], comps["panels"], comps["time"],
+            accuracy = Accuracy(tol, comps["modes"], comps["panels"], comps["time"],
                                 levels=len(history), adaptive=True, reason=note)
             provisional(_result(gait, model, cert.level(res), res, means, accuracy, start))
             provisional = None
@@ -342,7 +343,7 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     if reason is not None:
         reason = f"{reason} (best at modes {res.modes}, panels {res.panels}, " \
                  f"time samples {res.time_samples})"
-    accuracy = Accuracy(float(tol), comps["modes"], comps["panels"], comps["time"],
+    accuracy = Accuracy(tol, comps["modes"], comps["panels"], comps["time"],
                         levels=len(history), adaptive=len(fixed) < 3, reason=reason,
                         history=tuple({k: v for k, v in e.items() if k != "means"}
                                       for e in history))

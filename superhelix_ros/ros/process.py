@@ -6,7 +6,6 @@ with no traceback. Start-up errors print one line ``<prog>: error: …`` and exi
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 import time
@@ -20,6 +19,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from ..model.errors import SuperhelixError
+from .launch import early_stop
 
 __all__ = ["StartupError", "parse_args", "stop_event", "run", "fail"]
 
@@ -45,12 +45,9 @@ def fail(prog: str, message: object) -> int:
     return 2
 
 
-def stop_event() -> threading.Event:
-    """An event set by SIGINT or SIGTERM (install before ``rclpy.init``)."""
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    return stop
+#: An event set by SIGINT or SIGTERM (install before ``rclpy.init``); the one definition is in
+#: :mod:`.launch`, which must not import rclpy.
+stop_event = early_stop
 
 
 def run(prog: str, argv: list[str], make_node: Callable[[], Node],

@@ -11,9 +11,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
-from ..model.errors import SuperhelixError
 from .config import SwimmerConfig
 from .engine import PreparedGait, prepare
 
@@ -116,9 +113,7 @@ class GaitWorker:
                 prepared, error = self._prepare(config, progress, offer), ""
             except _Superseded:
                 return
-            except (SuperhelixError, ArithmeticError, MemoryError, np.linalg.LinAlgError) as err:
-                prepared, error, failure = None, f"{type(err).__name__}: {err}", err
-            except Exception as err:  # anything else still ends the request, with its type
+            except Exception as err:  # any failure ends the request, with its type
                 prepared, error, failure = None, f"{type(err).__name__}: {err}", err
             self._deliver(generation, GaitChange(config, prepared, error,
                                                  self._now() - requested, exception=failure))

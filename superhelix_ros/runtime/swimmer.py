@@ -141,7 +141,7 @@ class SwimmerRuntime:
         same = change.config.solve_key == self.prepared.config.solve_key
         self.prepared = change.prepared
         self.sim.swap(change.prepared)
-        if not (same and not change.provisional):  # a certified replacement is no new gait
+        if change.provisional or not same:  # a certified replacement is no new gait
             self.gait_changes += 1
             self.gait_change_latency = change.latency
         if self.on_gait_change is not None:

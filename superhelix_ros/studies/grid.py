@@ -36,22 +36,25 @@ def parse_axis(text: str) -> tuple[str, list[float]]:
     if not sep or name not in AXES:
         raise SuperhelixError(f"--grid {text!r} is not NAME=START:STOP:COUNT or NAME=V1,V2,...: "
                               f"allowed names {', '.join(AXES)}")
-    try:
-        if ":" in spec:
+    bad = SuperhelixError(f"--grid {text!r}: values must be START:STOP:COUNT (COUNT >= 1) "
+                          "or a comma-separated list of numbers")
+    if ":" in spec:
+        try:
             start, stop, count = spec.split(":")
             lo, hi, n = float(start), float(stop), int(count)
-            if n < 1:
-                raise ValueError
-        else:
-            values = np.array([float(v) for v in spec.split(",")])
-    except ValueError:
-        raise SuperhelixError(f"--grid {text!r}: values must be START:STOP:COUNT (COUNT >= 1) "
-                              "or a comma-separated list of numbers") from None
-    if ":" in spec:
-        if n > MAX_POINTS:
+        except ValueError:
+            raise bad from None
+        if n < 1:
+            raise bad
+        if n > MAX_POINTS:  # before the values are made: a COUNT of 1e9 would need 8 GB
             raise SuperhelixError(f"--grid {text!r}: COUNT = {n} is out of range: allowed "
                                   f"1 <= COUNT <= {MAX_POINTS} (points per sweep)")
         values = np.linspace(lo, hi, n)
+    else:
+        try:
+            values = np.array([float(v) for v in spec.split(",")])
+        except ValueError:
+            raise bad from None
     return name, [round(float(v), 12) for v in values]
 
 
