@@ -77,7 +77,7 @@ class DenseSolver(SbtSolver):
         coef = -8.0 * math.pi * np.linalg.solve(A, rhs)
         M = self.resolution.modes
         forces = np.einsum("im,mak->iak", P, coef.reshape(M, 3, 7))
-        return self._free(snap, lambda fields: forces, 1.0)  # fields are these seven
+        return self._solve(snap, lambda fields: forces, 1.0, None)  # fields are these seven
 
 
 def main() -> None:

@@ -34,7 +34,11 @@ from .model import (
     swim,
 )
 from .model.accuracy import TOLERANCE, check_tolerance
+from .model.head import MAX_HEAD_ASPECT, MAX_HEAD_RADIUS, Head
+from .model.loaded_motion import MAX_PERIODS, LoadedMotion, check_periods, loaded_motion
+from .model.loads import LOAD_FRAMES, Load
 from .model.record import strict_json
+from .model.resistance import gait_resistance
 from .model.species import wavelength_factor
 from .progress import ProgressBar
 
@@ -49,28 +53,88 @@ DEFAULT_CHIRALITY = "opposite"
 def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float | None]:
     overrides = {k: getattr(args, k) for k in GAIT_FIELDS if getattr(args, k) is not None}
     chi = Chirality.parse(args.chirality or DEFAULT_CHIRALITY)
+    head = None
+    if args.head_radius is not None:
+        head = Head(args.head_radius, args.head_aspect, args.head_gap)
+    elif args.head_aspect != 1.0 or args.head_gap is not None:
+        raise SuperhelixError("--head-aspect and --head-gap need --head-radius")
     if args.species:
         sp = get_species(args.species)
-        return preset(sp.name, chi, **overrides), sp.name, wavelength_factor(sp, chi)
+        gait = preset(sp.name, chi, **overrides)
+        return gait.replace(head=head), sp.name, wavelength_factor(sp, chi)
     missing = Gait.missing_fields(overrides)
     if missing:
         raise SuperhelixError(
             "without --species give the whole gait: missing " + ", ".join(f"--{m}" for m in missing)
         )
-    return gait_from(None, chi, **overrides), None, None
+    return gait_from(None, chi, **overrides).replace(head=head), None, None
+
+
+def _add_gait_arguments(p: argparse.ArgumentParser) -> None:
+    """The gait options shared by simulate and resistance."""
+    p.add_argument("--species", help=f"preset: one of {', '.join(species_names())}")
+    p.add_argument("--chirality", default=DEFAULT_CHIRALITY,
+                   help="same or opposite: minor vs major helix (default: opposite, as the "
+                        "node)")
+    for name in GAIT_FIELDS:
+        p.add_argument(f"--{name}", type=float, metavar="VALUE",
+                       help=f"simulation value of {name} (overrides the preset)")
+    p.add_argument("--head-radius", type=float, metavar="B",
+                   help="a rigid head of equatorial radius B behind the filament (dimensionless "
+                        f"like every length, 0 < B <= {MAX_HEAD_RADIUS:g}; default: headless)")
+    p.add_argument("--head-aspect", type=float, default=1.0, metavar="A",
+                   help="prolate head: polar/equatorial semi-axis, 1 <= A <= "
+                        f"{MAX_HEAD_ASPECT:g} (default 1, a sphere)")
+    p.add_argument("--head-gap", type=float, metavar="G",
+                   help="head to filament's lowest point (default 2a)")
+
+
+def _load_from_args(args: argparse.Namespace) -> Load | None:
+    """The load of ``simulate``'s options (None: free swimming)."""
+    given = [args.force, args.torque, args.field, args.moment]
+    if all(v is None for v in given) and args.field_frequency == 0.0:
+        return None
+    if (args.field is None) != (args.moment is None):
+        raise SuperhelixError("a magnetic torque needs both --field and --moment")
+    zero = "0,0,0"
+    return Load(force=parse_vector("--force", args.force or zero),
+                torque=parse_vector("--torque", args.torque or zero), frame=args.load_frame,
+                at_head=args.load_at == "head", moment=parse_vector("--moment",
+                                                                     args.moment or zero),
+                field=parse_vector("--field", args.field or zero),
+                field_rate=args.field_frequency)
+
+
+def parse_vector(option: str, text: str) -> np.ndarray:
+    """``X,Y,Z`` → three finite numbers (SuperhelixError naming the option otherwise)."""
+    try:
+        v = np.array([float(x) for x in text.split(",")])
+    except ValueError:
+        raise SuperhelixError(f"{option} {text!r} is not three numbers: allowed X,Y,Z") from None
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise SuperhelixError(f"{option} {text!r} is not three finite numbers: allowed X,Y,Z")
+    return v
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``superhelix simulate``: mean swimming of one gait, certified to ``--tol``."""
     gait, species, factor = _gait_from_args(args)
+    load = _load_from_args(args)
+    if load is not None and args.periods is None:
+        args.periods = 10.0
+    if load is not None:  # refuse a bad --periods before the solve
+        args.periods = check_periods(args.periods)
     result = swim(gait, model=args.model, modes=args.modes, panels=args.panels,
                   time_samples=args.time_samples, tol=args.tol)
     record = RunRecord.from_result(result, species=species)
     acc = result.accuracy
+    motion = None if load is None else loaded_motion(result, load, args.periods)
     if args.json:
         out = record.as_json()
         if args.convergence:
             out["levels"] = strict_json(list(acc.history))
+        if motion is not None:
+            out["loaded"] = _loaded_json(motion)
         print(json.dumps(out, allow_nan=False))
         if not acc.converged:
             print(f"superhelix: warning: not converged to {acc.tolerance:g}: {acc.summary()}",
@@ -84,6 +148,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     else:
         print(f"gait         given directly ({chir} chirality, no wavelength correction)")
     print("gait         " + "  ".join(f"{k}={getattr(gait, k):.5g}" for k in GAIT_FIELDS))
+    if gait.head is not None:
+        centre = result.solver.head_centre
+        print(f"head         radius {gait.head.radius:.5g}, aspect {gait.head.aspect:.5g}, gap "
+              f"{gait.head.gap_for(gait.a):.5g}: centre z = {centre[2]:.5g} (spins at Kc = "
+              f"{gait.K * gait.c:.5g} in the c = 0 frame; docs/model.md §8)")
     print(f"length       L' = {gait.param_length:.5g}   L = {result.L:.5g}   "
           f"eps = {result.eps:.4e}   c0 = {result.c0:.5g}")
     res = record.resolution
@@ -97,6 +166,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     ub = result.Ub_mean
     print(f"<U_b> (body) ({ub[0]:+.5g}, {ub[1]:+.5g}, {ub[2]:+.5g})")
     print(f"eta          {result.eta * 100:.4g} %")
+    if motion is not None:
+        m = motion.U_mean
+        x = motion.end.x
+        print(f"loaded       {motion.periods:g} periods under the load: mean lab velocity "
+              f"({m[0]:+.5g}, {m[1]:+.5g}, {m[2]:+.5g}), |U| {motion.U_tilde:.5g}")
+        print(f"             end position ({x[0]:+.5g}, {x[1]:+.5g}, {x[2]:+.5g}), orientation "
+              f"(w x y z) ({', '.join(f'{q:+.5f}' for q in motion.end.q)})")
+        print(f"             error estimate {motion.error:.1e} (end position: steps halved "
+              f"{motion.integration_error:.1e}, {motion.time_samples // 2} instead of "
+              f"{motion.time_samples} time samples {motion.sampling_error:.1e})")
     if gait.has_scales:
         sc = Scales.from_wave(gait.k_m, gait.c_m)
         print(f"physical     mean speed {sc.to_si_velocity(result.U_tilde) * 1e6:.4g} um/s, "
@@ -196,23 +275,61 @@ def cmd_parameters(args: argparse.Namespace) -> int:
     return 0
 
 
+def _loaded_json(motion: LoadedMotion) -> dict[str, Any]:
+    load = motion.load
+    return {"periods": motion.periods, "U_mean": motion.U_mean.tolist(),
+            "U_tilde": motion.U_tilde, "end_position": motion.end.x.tolist(),
+            "end_orientation": motion.end.q.tolist(), "error_estimate": motion.error,
+            "integration_error": motion.integration_error,
+            "sampling_error": motion.sampling_error, "time_samples": motion.time_samples,
+            "force": load.force.tolist(), "torque": load.torque.tolist(),
+            "load_frame": load.frame, "load_at": "head" if load.at_head else "origin",
+            "field": load.field.tolist(), "moment": load.moment.tolist(),
+            "field_frequency": load.field_rate}
+
+
 def cmd_resistance(args: argparse.Namespace) -> int:
-    """``superhelix resistance``: 6×6 resistance matrix of a rigid helix."""
+    """``superhelix resistance``: 6×6 resistance matrix of a rigid helix, or of a gait frozen
+    at the phase ``--t`` (with its head)."""
+    helix = [args.turns, args.pitch_angle, args.eps]
+    gaitwise = args.species is not None or any(getattr(args, k) is not None
+                                               for k in GAIT_FIELDS) \
+        or args.head_radius is not None
+    if gaitwise and any(v is not None for v in helix):
+        raise SuperhelixError("give a rigid helix (--turns --pitch-angle --eps) or a gait "
+                              "(--species or --R --K --r --N --a), not both")
     start = time.perf_counter()
-    R, res = helix_resistance(args.turns, args.pitch_angle, args.eps, model=args.model,
-                              modes=args.modes)
+    if gaitwise:
+        gait, species, _ = _gait_from_args(args)
+        R, res = gait_resistance(gait, args.t, model=args.model, modes=args.modes)
+        eps = gait.epsilon
+        what = {"gait": gait.as_dict(), "species": species, "t": args.t}
+        title = (f"{species or 'gait'} ({gait.chirality.label}) frozen at t = {args.t:g}"
+                 + ("" if gait.head is None else
+                    f", head radius {gait.head.radius:g} aspect {gait.head.aspect:g}"))
+    else:
+        missing = [o for o, v in zip(("--turns", "--pitch-angle", "--eps"), helix, strict=True)
+                   if v is None]
+        if missing:
+            raise SuperhelixError("a rigid helix needs --turns, --pitch-angle and --eps "
+                                  f"(missing {', '.join(missing)}), or give a gait")
+        R, res = helix_resistance(args.turns, args.pitch_angle, args.eps, model=args.model,
+                                  modes=args.modes)
+        eps = args.eps
+        what = {"turns": args.turns, "pitch_angle": args.pitch_angle, "eps": args.eps}
+        title = (f"rigid helix: {args.turns:g} turns, pitch angle {args.pitch_angle:g} deg, "
+                 f"eps = {args.eps:g}")
     wall = time.perf_counter() - start
     smallest = float(np.linalg.eigvalsh(0.5 * (R + R.T))[0])
     physical = smallest > 0  # Stokes drag dissipates: R must be positive definite
     if args.json:
-        print(json.dumps({"R": R.tolist(), "turns": args.turns, "pitch_angle": args.pitch_angle,
-                          "eps": args.eps, "model": args.model, "modes": res.modes,
+        print(json.dumps({"R": R.tolist(), **what, "model": args.model, "modes": res.modes,
                           "positive_definite": physical, "wall_time": wall}))
     else:
-        _print_resistance(args, R, res, wall)
+        _print_resistance(f"{title}, model {args.model}, modes {res.modes}", R, wall)
     if not physical:
-        limit = definiteness_limit(args.eps) if args.model == "sbt" else None
-        hint = (f" ({res.modes} modes, definiteness limit {limit} at eps = {args.eps:g}: "
+        limit = definiteness_limit(eps) if args.model == "sbt" else None
+        hint = (f" ({res.modes} modes, definiteness limit {limit} at eps = {eps:g}: "
                 "fewer --modes, a larger --eps or fewer --turns)" if limit is not None else "")
         print(f"superhelix: warning: NOT PHYSICAL: R is not positive definite (smallest "
               f"eigenvalue {smallest:.3g}); the discretised operator does not dissipate"
@@ -221,9 +338,8 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_resistance(args: argparse.Namespace, R: np.ndarray, res, wall: float) -> None:
-    print(f"rigid helix: {args.turns:g} turns, pitch angle {args.pitch_angle:g} deg, "
-          f"eps = {args.eps:g}, model {args.model}, modes {res.modes}")
+def _print_resistance(title: str, R: np.ndarray, wall: float) -> None:
+    print(title)
     print("R (rows: Fx Fy Fz Tx Ty Tz on the fluid; columns: Ux Uy Uz Wx Wy Wz), mu = 1")
     for row in R:
         print("  " + " ".join(f"{x:+11.5f}" for x in row))
@@ -446,13 +562,23 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="superhelix", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="mean swimming of one gait")
-    sim.add_argument("--species", help=f"preset: one of {', '.join(species_names())}")
-    sim.add_argument("--chirality", default=DEFAULT_CHIRALITY,
-                     help="same or opposite: minor vs major helix (default: opposite, as the "
-                          "node)")
-    for name in GAIT_FIELDS:
-        sim.add_argument(f"--{name}", type=float, metavar="VALUE",
-                         help=f"simulation value of {name} (overrides the preset)")
+    _add_gait_arguments(sim)
+    loads = sim.add_argument_group(
+        "loads", "dimensionless like the core (mu = 1): force in units of mu c_m/k_m, torque "
+        "of mu c_m/k_m^2; with a load the motion is run for --periods and its mean reported")
+    loads.add_argument("--force", metavar="FX,FY,FZ", help="external force on the swimmer")
+    loads.add_argument("--torque", metavar="TX,TY,TZ", help="external torque on the swimmer")
+    loads.add_argument("--load-frame", choices=LOAD_FRAMES, default="lab",
+                       help="frame of --force and --torque (default lab)")
+    loads.add_argument("--load-at", choices=("origin", "head"), default="origin",
+                       help="where the force acts (default the body origin)")
+    loads.add_argument("--field", metavar="BX,BY,BZ", help="uniform magnetic field (lab)")
+    loads.add_argument("--moment", metavar="MX,MY,MZ", help="magnetic moment (body frame); "
+                       "the torque is m x B")
+    loads.add_argument("--field-frequency", type=float, default=0.0, metavar="W",
+                       help="the field rotates about lab z at angular frequency W (default 0)")
+    loads.add_argument("--periods", type=float, metavar="P",
+                       help=f"periods to run under the load (default 10, at most {MAX_PERIODS})")
     sim.add_argument("--modes", type=int, help="Legendre modes, fixed (default: adaptive)")
     sim.add_argument("--panels", type=int, help="quadrature panels, fixed (default: adaptive)")
     sim.add_argument("--time-samples", type=int, metavar="N",
@@ -465,10 +591,17 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"relative tolerance of U~ and eta, 1e-12 to 0.5 (default "
                        f"{TOLERANCE:g})")
         p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    res = sub.add_parser("resistance", help="6x6 resistance matrix of a rigid helix")
-    res.add_argument("--turns", type=float, required=True)
-    res.add_argument("--pitch-angle", type=float, required=True, help="degrees")
-    res.add_argument("--eps", type=float, required=True, help="a_max / L")
+    res = sub.add_parser("resistance", help="6x6 resistance matrix of a rigid helix or of a "
+                         "frozen gait",
+                         description="The 6x6 resistance matrix R (rows: force and torque on "
+                         "the fluid about the body origin; columns: U, W; mu = 1) of a rigid "
+                         "helix (--turns --pitch-angle --eps) or of a gait frozen at the phase "
+                         "--t (--species, or --R --K --r --N --a; with its head).")
+    res.add_argument("--turns", type=float, help="rigid helix: turns")
+    res.add_argument("--pitch-angle", type=float, help="rigid helix: degrees")
+    res.add_argument("--eps", type=float, help="rigid helix: a_max / L")
+    _add_gait_arguments(res)
+    res.add_argument("--t", type=float, default=0.0, help="gait: the phase (default 0)")
     res.add_argument("--modes", type=int)
     res.add_argument("--model", choices=("sbt", "rft"), default="sbt")
     res.add_argument("--json", action="store_true")

@@ -34,6 +34,32 @@ def test_simulate_json_is_one_object_with_the_documented_keys():
     assert record["gait"]["K"] == pytest.approx(0.16 / (1 + 0.97239 * 0.16), rel=1e-4)
 
 
+def test_simulate_with_a_head_and_a_load_reports_the_loaded_mean_and_its_error():
+    out = run("simulate", "--species", "culicoides_melleus", "--head-radius", "2", "--force",
+              "0,0,10", "--load-frame", "body", "--periods", "4", "--json")
+    assert out.returncode == 0, out.stderr
+    record = json.loads(out.stdout)
+    assert SIMULATE_KEYS <= set(record)
+    assert record["head"]["head_radius"] == 2.0 and record["head"]["centre_z"] < 0
+    loaded = record["loaded"]
+    assert loaded["periods"] == 4.0 and loaded["load_frame"] == "body"
+    assert loaded["error_estimate"] < 1e-3
+    # pushing along +z slows a swimmer that swims towards -z
+    assert record["Uz_mean"] < loaded["U_mean"][2] < 0
+
+
+def test_resistance_of_a_frozen_gait_is_symmetric_and_a_head_adds_drag():
+    plain = json.loads(run("resistance", "--species", "lygaeus", "--t", "1", "--json").stdout)
+    headed = run("resistance", "--species", "lygaeus", "--t", "1", "--head-radius", "3",
+                 "--json")
+    assert headed.returncode == 0, headed.stderr
+    R0, R1 = np.array(plain["R"]), np.array(json.loads(headed.stdout)["R"])
+    for R in (R0, R1):
+        assert np.abs(R - R.T).max() < 1e-3 * np.abs(R).max()
+        assert np.linalg.eigvalsh(0.5 * (R + R.T))[0] > 0
+    assert all(R1[i, i] > R0[i, i] for i in range(6))
+
+
 def test_simulate_text_reports_the_wavelength_conversion_and_direction():
     out = run("simulate", "--species", "culicoides_melleus", "--chirality", "same", "--model",
               "rft")
@@ -70,6 +96,19 @@ def test_command_line_gait_overrides_the_preset_without_correction():
         (["simulate", "--species", "culicoides_melleus", "--R", "1e-300"], "cannot be solved"),
         (["sweep", "--species", "culicoides_melleus", "--grid", "R=1,2", "--workers", "-1"],
          "--workers = -1 is out of range: allowed >= 1"),
+        (["simulate", "--species", "lygaeus", "--force", "1,2"],
+         "--force '1,2' is not three finite numbers: allowed X,Y,Z"),
+        (["simulate", "--species", "lygaeus", "--force", "1,nan,0"], "--force '1,nan,0'"),
+        (["simulate", "--species", "lygaeus", "--head-radius", "0"],
+         "head_radius = 0 is out of range: allowed 0 < head_radius <= 1000"),
+        (["simulate", "--species", "lygaeus", "--head-radius", "1", "--head-aspect", "0.5"],
+         "head_aspect = 0.5 is out of range: allowed 1 <= head_aspect <= 100"),
+        (["simulate", "--species", "lygaeus", "--force", "0,0,1", "--periods", "0"],
+         "periods = 0 is out of range: allowed 0 < periods <= 1000"),
+        (["simulate", "--species", "lygaeus", "--field", "0,0,1"],
+         "a magnetic torque needs both --field and --moment"),
+        (["resistance", "--species", "lygaeus", "--turns", "3"], "not both"),
+        (["resistance", "--species", "lygaeus", "--t", "nan"], "t = nan is not finite"),
     ],
 )
 def test_bad_input_exits_2_with_one_clear_line_and_no_traceback(args, words):

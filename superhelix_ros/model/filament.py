@@ -9,6 +9,14 @@ exerted by the fluid on the filament, docs/model.md §3 sign). With the six rigi
 
 i.e. ``R ξ = ∫ F[∂X/∂t]·V ds`` with the resistance matrix ``R_ij = -∫ F[V_j]·V_i ds`` (force and
 torque about the origin exerted *on the fluid* by the rigid motion ξ = (U, Ω), μ = 1).
+
+With a head (:mod:`.head`) the head's flow ``u_h`` (per unit force and torque ``h`` it exerts on
+the fluid) is subtracted from the filament's velocity, ``f = F[∂X/∂t + Vξ - u_h h]``, and the
+head obeys its Faxén laws ``h = R_h (T ξ + s - Φ f)`` (``T ξ`` its rigid velocity, ``s`` its
+spin Kc ẑ relative to the frame, ``Φ f`` the filament's flow at the head). Eliminating h,
+``h = H ξ + h_0``, the resistance becomes ``R = -∫ F[V]·V + (P_h + Tᵀ) H`` and the balance
+``R ξ = b + E`` with the external load E (force and torque on the swimmer about the origin):
+the motion is the free swimming plus the mobility ``R⁻¹`` times the load.
 """
 
 from __future__ import annotations
@@ -20,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import Centreline, arc_length
+from .head import Head, faxen_rows, head_flow_fields
 from .quadrature import Discretisation
 from .resolution import GRADING, Resolution
 from .slenderness import drag_coefficients, log_parameter
@@ -63,6 +72,10 @@ class Solution:
     #: the resistance matrix is positive definite and the power not negative, as the Stokes
     #: equations require; a discretised operator past its definiteness limit can break both
     dissipative: bool = True
+    #: the 6×6 resistance of the whole swimmer (filament and head) at this instant
+    resistance: np.ndarray | None = None
+    #: force and torque the head exerts on the fluid about its centre (zeros without a head)
+    head_load: np.ndarray | None = None
 
 
 #: A force operator: velocity fields (Q, 3, k) → force densities (Q, 3, k), and the reciprocal
@@ -93,7 +106,14 @@ class FilamentSolver(ABC):
 
     model: str = ""
 
-    def __init__(self, curve: Centreline, resolution: Resolution) -> None:
+    def __init__(self, curve: Centreline, resolution: Resolution, head: Head | None = None,
+                 head_centre: np.ndarray | None = None, spin: float = 0.0) -> None:
+        if (head is None) != (head_centre is None):
+            raise ValueError("a head needs its centre and a centre its head")
+        self.head = head
+        self.head_centre = None if head_centre is None else np.asarray(head_centre, float)
+        #: the head's angular velocity about z relative to the frame of the solve (Kc)
+        self.spin = float(spin)
         self.curve = curve
         self.resolution = resolution
         self.length0 = arc_length(curve, 0.0)
@@ -124,42 +144,94 @@ class FilamentSolver(ABC):
         return self.force_operators(snap, (self.resolution.modes,))[0][0]
 
     def _rigid_response(self, snap: Snapshot, force=None):
+        """The force densities of the rigid modes, the deformation and (with a head) the
+        head's unit flows, and their projections ``∫ F[.]·V_i ds`` on the rigid modes."""
         force = self.force_operator(snap) if force is None else force
         modes = rigid_modes(snap.X)
-        fields = np.concatenate([modes, snap.Xdot[:, :, None]], axis=2)
-        forces = force(fields)
-        # projections ∫ F[.]·V_i ds
+        parts = [modes, snap.Xdot[:, :, None]]
+        if self.head is not None:
+            parts.append(head_flow_fields(snap.X, self.head_centre, self.head))
+        forces = force(np.concatenate(parts, axis=2))
         proj = np.einsum("q,qai,qaj->ij", snap.w, modes, forces)
         return modes, forces, proj
 
+    def _head_response(self, snap: Snapshot, forces: np.ndarray, proj: np.ndarray):
+        """Eliminate the head: ``h = H ξ + h_0`` and the head's part of R and b (see the
+        module docstring), or None without a head."""
+        if self.head is None:
+            return None
+        x = self.head_centre
+        T = np.eye(6)
+        T[0:3, 3:6] = -_skew(x)  # U + Ω × x_h
+        Rh = self.head.resistance()
+        Phi = np.einsum("iqa,qaj->ij", faxen_rows(snap.X, snap.w, x, self.head), forces)
+        # filament force f = fX + fV ξ - fH h; head: h = Rh (T ξ + s - Φ f)
+        lhs = np.eye(6) - Rh @ Phi[:, 7:13]
+        spin = np.zeros(6)
+        spin[5] = self.spin
+        H = np.linalg.solve(lhs, Rh @ (T - Phi[:, :6]))
+        h0 = np.linalg.solve(lhs, Rh @ (spin - Phi[:, 6]))
+        coupling = proj[:, 7:13] + T.T  # head load → force and torque on the fluid about 0
+        return H, h0, coupling, T, spin
+
     def resistance(self, t: float = 0.0) -> np.ndarray:
-        """6×6 resistance matrix: (U, Ω) → force and torque (about the origin) on the fluid."""
+        """6×6 resistance matrix of the swimmer (filament and head): (U, Ω) → force and
+        torque (about the origin) on the fluid."""
         snap = self.snapshot(t)
-        _, _, proj = self._rigid_response(snap)
-        return -proj[:, :6]
+        _, forces, proj = self._rigid_response(snap)
+        resist = -proj[:, :6]
+        head = self._head_response(snap, forces, proj)
+        if head is not None:
+            resist = resist + head[2] @ head[0]
+        return resist
 
-    def solve(self, t: float) -> Solution:
-        """Free swimming at time t: U, Ω making the filament force- and torque-free."""
-        return self.solve_levels(t)[0]
+    def solve(self, t: float, load: np.ndarray | None = None) -> Solution:
+        """Swimming at time t: U, Ω balancing the filament and head with the external
+        ``load`` (force and torque on the swimmer about the origin, frame components; None:
+        force- and torque-free)."""
+        return self.solve_levels(t, load=load)[0]
 
-    def solve_levels(self, t: float, truncations: Sequence[int] = ()) -> list[Solution]:
-        """Free swimming at time t at the full resolution, then with the Galerkin system
+    def solve_levels(self, t: float, truncations: Sequence[int] = (),
+                     load: np.ndarray | None = None) -> list[Solution]:
+        """Swimming at time t at the full resolution, then with the Galerkin system
         truncated to each number of modes in ``truncations`` (same nodes, one assembly: the
         truncated system is the leading block of the full one)."""
         snap = self.snapshot(t)
         ops = self.force_operators(snap, (self.resolution.modes, *truncations))
-        return [self._free(snap, force, rcond) for force, rcond in ops]
+        return [self._solve(snap, force, rcond, load) for force, rcond in ops]
 
-    def _free(self, snap: Snapshot, force, rcond: float) -> Solution:
+    def _solve(self, snap: Snapshot, force, rcond: float, load: np.ndarray | None
+               ) -> Solution:
         modes, forces, proj = self._rigid_response(snap, force)
         resist = -proj[:, :6]
-        xi = np.linalg.solve(resist, proj[:, 6])
+        rhs = proj[:, 6].copy()
+        head = self._head_response(snap, forces, proj)
+        if head is not None:
+            H, h0, coupling, T, spin = head
+            resist = resist + coupling @ H
+            rhs -= coupling @ h0
+        if load is not None:
+            rhs += np.asarray(load, float)
+        xi = np.linalg.solve(resist, rhs)
         f = forces[:, :, 6] + forces[:, :, :6] @ xi
         v = snap.Xdot + modes @ xi
         power = -float(np.einsum("q,qa,qa->", snap.w, v, f))
+        head_load = np.zeros(6)
+        if head is not None:
+            head_load = H @ xi + h0
+            f = f - forces[:, :, 7:13] @ head_load
+            power = -float(np.einsum("q,qa,qa->", snap.w, v, f)) \
+                + float(head_load @ (T @ xi + spin))
         eig = np.linalg.eigvalsh(0.5 * (resist + resist.T))
         scale = float(np.einsum("q,q->", snap.w, np.linalg.norm(v, axis=1)
                                 * np.linalg.norm(f, axis=1)))
+        if head is not None:
+            scale += float(np.abs(head_load) @ np.abs(T @ xi + spin))
         dissipative = bool(eig[0] > 1e-12 * eig[-1] and power >= -1e-9 * scale)
         return Solution(snap.t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L,
-                        power, rcond, dissipative)
+                        power, rcond, dissipative, resist, head_load)
+
+
+def _skew(x: np.ndarray) -> np.ndarray:
+    """``[x]×``: the matrix of ``v ↦ x × v``."""
+    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])

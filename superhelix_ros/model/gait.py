@@ -12,6 +12,7 @@ from typing import Any
 from .chirality import Chirality
 from .errors import GaitError
 from .geometry import Superhelix, arc_length
+from .head import Head
 from .slenderness import EPS_MAX, log_parameter
 
 __all__ = ["Gait", "GAIT_FIELDS"]
@@ -43,13 +44,16 @@ class Gait(Superhelix):
     ``A_m/A_M`` (0 ≤ r ≤ 1); c wave-speed ratio ``c_M/c_m`` (finite); N major wavelengths on the
     body (> 0); a radius ``a_r k_m`` (> 0, with ``ε = a/L(0) ≤ EPS_MAX``); chirality +1 (same)
     or −1 (opposite), a :class:`Chirality`. Optional physical scales: ``k_m`` minor
-    wavenumber in 1/m and ``c_m`` minor wave speed in m/s (see :mod:`.units`). A gait is the
-    :class:`Superhelix` of its fields, validated (the shape fields are declared there).
+    wavenumber in 1/m and ``c_m`` minor wave speed in m/s (see :mod:`.units`). Optional
+    ``head``: a rigid cell body behind the filament (:class:`~.head.Head`; None: headless, as
+    in the paper). A gait is the :class:`Superhelix` of its fields, validated (the shape fields
+    are declared there).
     """
 
     chirality: Chirality = Chirality.SAME
     k_m: float | None = None
     c_m: float | None = None
+    head: Head | None = None
 
     def __post_init__(self) -> None:
         checks = {
@@ -73,6 +77,8 @@ class Gait(Superhelix):
                 if value <= 0:
                     raise GaitError(f"{name} = {value:g} is out of range: allowed {name} > 0")
                 object.__setattr__(self, name, value)
+        if self.head is not None and not isinstance(self.head, Head):
+            raise GaitError(f"head = {self.head!r} is not a Head")
         waves = self.minor_waves
         if waves > MAX_MINOR_WAVES:
             raise GaitError(
@@ -158,5 +164,8 @@ class Gait(Superhelix):
         """Plain dict of all fields (JSON-ready; chirality as ``same``/``opposite``)."""
         out = asdict(self)
         out["chirality"] = self.chirality.label
+        out.pop("head")
+        if self.head is not None:
+            out.update(self.head.as_dict(self.a))
         return out
 

@@ -88,6 +88,12 @@ class Superhelix:
         """Filament radius a (dimensionless, ``a_r k_m``)."""
         return self.a
 
+    @property
+    def lowest_point(self) -> float:
+        """Smallest z of the centreline over the beat: ``z = α s' + χαrR²K sin ψ`` is least
+        at the base s' = 0 with sin ψ = -χ, ``-α r R² K``."""
+        return -self.alpha * self.r * self.R**2 * self.K
+
     def evaluate(self, sp: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """X, ∂X/∂s' and ∂X/∂t at parameters ``sp`` and time ``t`` (docs/model.md §2)."""
         R, K, r, chi, al = self.R, self.K, self.r, self.chirality, self.alpha

@@ -24,8 +24,10 @@ __all__ = [
     "se3_exp",
     "twist_bracket",
     "magnus_step",
+    "rkmk_step",
     "screw_mean_velocity",
     "rotation_z",
+    "cross",
 ]
 
 
@@ -108,7 +110,7 @@ def rotation_z(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a × b`` of two 3-vectors (np.cross costs ~10× more for a single pair)."""
     a0, a1, a2 = a
     b0, b1, b2 = b
@@ -126,15 +128,15 @@ def se3_exp(twist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     else:
         b = (1 - math.cos(theta)) / theta**2
         c = (theta - math.sin(theta)) / theta**3
-    wu = _cross(w, u)
-    dx = u + b * wu + c * _cross(w, wu)
+    wu = cross(w, u)
+    dx = u + b * wu + c * cross(w, wu)
     return dx, quat_from_rotvec(w)
 
 
 def twist_bracket(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Lie bracket of se(3) twists ``(u, w)``: ``[a, b] = (w_a × u_b - w_b × u_a, w_a × w_b)``."""
-    return np.concatenate([_cross(a[3:], b[:3]) - _cross(b[3:], a[:3]),
-                           _cross(a[3:], b[3:])])
+    return np.concatenate([cross(a[3:], b[:3]) - cross(b[3:], a[:3]),
+                           cross(a[3:], b[3:])])
 
 
 _G1 = 0.5 - math.sqrt(3) / 6
@@ -148,6 +150,26 @@ def magnus_step(pose: Pose, twist: Callable[[float], np.ndarray], t: float, dt: 
     x1, x2 = twist(t + _G1 * dt), twist(t + _G2 * dt)
     theta = 0.5 * dt * (x1 + x2) + (math.sqrt(3) / 12) * dt * dt * twist_bracket(x1, x2)
     dx, dq = se3_exp(theta)
+    return pose.compose(dx, dq)
+
+
+def rkmk_step(pose: Pose, twist: Callable[[float, Pose], np.ndarray], t: float, dt: float
+              ) -> Pose:
+    """One fourth-order Runge–Kutta–Munthe-Kaas step of ``dg/dt = g ξ^(t, g)`` when the twist
+    depends on the pose too (a load given in the lab frame): the classical RK4 stages in the
+    Lie algebra, each corrected by ``dexp⁻¹_u(k) ≈ k - [u, k]/2 + [u, [u, k]]/12``; four
+    evaluations of ``twist``."""
+    def stage(u: np.ndarray, tau: float) -> np.ndarray:
+        dx, dq = se3_exp(u)
+        k = dt * twist(tau, pose.compose(dx, dq))
+        b = twist_bracket(u, k)
+        return k - 0.5 * b + twist_bracket(u, b) / 12.0
+
+    k1 = dt * twist(t, pose)
+    k2 = stage(0.5 * k1, t + 0.5 * dt)
+    k3 = stage(0.5 * k2, t + 0.5 * dt)
+    k4 = stage(k3, t + dt)
+    dx, dq = se3_exp((k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0)
     return pose.compose(dx, dq)
 
 

@@ -58,7 +58,7 @@ def strict_json(value: Any) -> Any:
 class RunRecord:
     """A swimming result: inputs (species, chirality, model, gait fields, L, ε, c0, the
     resolution), outputs (⟨U⟩ lab, Ũ, ⟨U_z⟩, ⟨U_b⟩ body, η), the wall time, and optionally the
-    error estimate and the physical scales (``length_m``, ``time_s``)."""
+    error estimate, the physical scales (``length_m``, ``time_s``) and the head."""
 
     species: str | None
     chirality: str
@@ -77,6 +77,8 @@ class RunRecord:
     error_estimate: float | None = None
     scales: dict[str, float] | None = field(default=None)
     accuracy: dict[str, Any] | None = field(default=None)
+    #: the head (head_radius, head_aspect, head_gap, centre_z), None when headless
+    head: dict[str, float] | None = field(default=None)
 
     @classmethod
     def from_result(cls, result: SwimResult, *, species: str | None = None,
@@ -100,7 +102,10 @@ class RunRecord:
             error_estimate=None if acc is None else acc.estimate,
             scales=None if scales is None else {"length_m": scales.length,
                                                 "time_s": scales.time},
-            accuracy=None if acc is None else acc.as_dict())
+            accuracy=None if acc is None else acc.as_dict(),
+            head=None if g.head is None else {
+                **g.head.as_dict(g.a), **({} if solver is None else
+                                          {"centre_z": float(solver.head_centre[2])})})
 
     # ------------------------------------------------------------------ derived
     @property

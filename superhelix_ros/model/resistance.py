@@ -7,11 +7,13 @@ import math
 import numpy as np
 
 from .errors import GaitError
+from .gait import Gait
 from .geometry import RigidHelix
+from .kinematics import rotation_z
 from .resolution import Resolution, default_resolution
 from .solvers import make_solver
 
-__all__ = ["helix_resistance"]
+__all__ = ["helix_resistance", "gait_resistance"]
 
 
 def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, *, model: str = "sbt",
@@ -29,3 +31,16 @@ def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, *, model:
     resolution = default_resolution(turns, modes=modes)
     solver = make_solver(curve, model=model, resolution=resolution)
     return solver.resistance(0.0), resolution
+
+
+def gait_resistance(gait: Gait, t: float = 0.0, *, model: str = "sbt",
+                    modes: int | None = None) -> tuple[np.ndarray, Resolution]:
+    """6×6 resistance matrix of a gait (with its head) frozen at the phase t, body frame
+    (μ = 1): the c = 0 frame's ``R_0(t)`` turned by the shape rotation ``Q = R_z(-Kct)``,
+    ``R = diag(Q, Q) R_0 diag(Q, Q)ᵀ``."""
+    if not math.isfinite(t):
+        raise GaitError(f"t = {t} is not finite: allowed a finite phase")
+    solver = make_solver(gait, model=model, modes=modes)
+    R0 = solver.resistance(t)
+    turn = np.kron(np.eye(2), rotation_z(-gait.K * gait.c * t))
+    return turn @ R0 @ turn.T, solver.resolution

@@ -32,8 +32,9 @@ class SbtSolver(FilamentSolver):
 
     model = "sbt"
 
-    def __init__(self, curve, resolution) -> None:
-        super().__init__(curve, resolution)
+    def __init__(self, curve, resolution, head=None, head_centre=None, spin: float = 0.0
+                 ) -> None:
+        super().__init__(curve, resolution, head, head_centre, spin)
         self._Ln = log_eigenvalues(resolution.modes)
 
     def galerkin_matrix(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:

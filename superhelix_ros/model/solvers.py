@@ -11,6 +11,7 @@ from .errors import SuperhelixError
 from .filament import FilamentSolver
 from .gait import Gait
 from .geometry import Centreline
+from .head import head_centre
 from .resolution import Resolution, default_resolution
 from .rft import RftSolver
 from .sbt import SbtSolver
@@ -34,12 +35,18 @@ def make_solver(gait: Gait | Centreline, *, model: str = "sbt",
                 ) -> FilamentSolver:
     """Solver of ``model`` for a gait's shape with c = 0 (the c ≠ 0 shape is that shape
     rotated about z, docs/model.md §2) or for any other centreline, at the default resolution
-    of the gait unless one is given (``modes`` overrides only the modes)."""
+    of the gait unless one is given (``modes`` overrides only the modes). A gait's head is
+    placed behind the filament (:func:`~.head.head_centre`) and spins at Kc about z in the
+    c = 0 frame (docs/model.md §8)."""
     cls = solver_class(model)
     if isinstance(gait, Gait):
         if resolution is None:
             resolution = default_resolution(gait.minor_waves, gait.steepness, modes=modes)
-        return cls(gait.replace(c=0.0).superhelix, resolution)
+        curve = gait.replace(c=0.0).superhelix
+        if gait.head is None:
+            return cls(curve, resolution)
+        centre = head_centre(gait.head, curve.lowest_point, gait.a)
+        return cls(curve, resolution, gait.head, centre, gait.K * gait.c)
     if resolution is None:
         raise SuperhelixError("a centreline other than a gait needs an explicit resolution")
     return cls(gait, resolution)

@@ -23,7 +23,8 @@ import numpy as np
 from .accuracy import Accuracy
 from .filament import FilamentSolver, Solution
 from .gait import Gait
-from .kinematics import Pose, magnus_step, rotation_z, screw_mean_velocity
+from .kinematics import Pose, magnus_step, rkmk_step, rotation_z, screw_mean_velocity
+from .loads import Load
 from .resolution import Resolution
 
 __all__ = [
@@ -74,8 +75,9 @@ class TrigInterpolant:
 
 @dataclass(frozen=True)
 class BodySignals:
-    """c = 0 body-frame samples over one period: times, U, Ω, power, length, and the force
-    density ``f`` (samples, Q, 3) on the solver's nodes (fixed parameter values s')."""
+    """c = 0 body-frame samples over one period: times, U, Ω, power, length, the force
+    density ``f`` (samples, Q, 3) on the solver's nodes (fixed parameter values s') and the
+    swimmer's 6×6 resistance (samples, 6, 6), for loads."""
 
     t: np.ndarray
     U: np.ndarray
@@ -83,6 +85,7 @@ class BodySignals:
     power: np.ndarray
     L: np.ndarray
     f: np.ndarray
+    resistance: np.ndarray | None = None
 
     @property
     def twist(self) -> TrigInterpolant:
@@ -92,9 +95,11 @@ class BodySignals:
 
 def signals_of(sols: list[Solution]) -> BodySignals:
     """The signals of solutions at the equispaced times ``t_k = 2πk/n`` (in that order)."""
+    resist = None if any(s.resistance is None for s in sols) else \
+        np.array([s.resistance for s in sols])
     return BodySignals(np.array([s.t for s in sols]), np.array([s.U for s in sols]),
                        np.array([s.Omega for s in sols]), np.array([s.power for s in sols]),
-                       np.array([s.L for s in sols]), np.array([s.f for s in sols]))
+                       np.array([s.L for s in sols]), np.array([s.f for s in sols]), resist)
 
 
 def period_screw(twist: Callable[[float], np.ndarray], steps: int = LAB_STEPS) -> Pose:
@@ -182,23 +187,33 @@ def body_mean_velocity(gait: Gait, signals: BodySignals) -> np.ndarray:
 
 
 def integrate(solver: FilamentSolver, t_end: float, steps: int,
-              pose: Pose | None = None) -> tuple[np.ndarray, list[Pose], np.ndarray]:
-    """General time integrator: Magnus steps with a direct solve at both Gauss points of every
-    step (any c; the body frame need not be periodic). Returns times, poses and the body twists
+              pose: Pose | None = None, load: Load | None = None
+              ) -> tuple[np.ndarray, list[Pose], np.ndarray]:
+    """General time integrator: a direct solve at every stage (any c; the body frame need
+    not be periodic): Magnus steps (two stages), or with a pose-dependent ``load`` (inside the
+    force balance of every solve) Runge–Kutta–Munthe-Kaas steps (four stages). The solver's
+    frame is the body frame (solve c ≠ 0 directly). Returns times, poses and the body twists
     at the stage points."""
     pose = Pose.identity() if pose is None else pose
     dt = t_end / steps
     twists: list[np.ndarray] = []
+    centre = solver.head_centre
 
-    def twist(t: float) -> np.ndarray:
-        sol = solver.solve(t)
+    def twist(t: float, at: Pose | None = None) -> np.ndarray:
+        wrench = None
+        if load is not None and load.active:
+            wrench = load.body_wrench(t, (pose if at is None else at).rotation, centre)
+        sol = solver.solve(t, load=wrench)
         xi = np.concatenate([sol.U, sol.Omega])
         twists.append(xi)
         return xi
 
     times, poses = [0.0], [pose]
     for i in range(steps):
-        pose = magnus_step(pose, twist, i * dt, dt)
+        if load is not None and load.pose_dependent:
+            pose = rkmk_step(pose, twist, i * dt, dt)
+        else:
+            pose = magnus_step(pose, twist, i * dt, dt)
         times.append((i + 1) * dt)
         poses.append(pose)
     return np.array(times), poses, np.array(twists)
@@ -216,36 +231,80 @@ class Swimmer:
     """Fixed-cost stepper of a gait from its precomputed c = 0 period.
 
     ``twist(t)`` is ``(R_z(-Kct) U_0(t), R_z(-Kct) Ω_0(t) + Kc ẑ)`` from the interpolated
-    samples; :meth:`step` is one Magnus step (two interpolant evaluations, no solve).
+    samples; :meth:`step` is one Magnus step (two interpolant evaluations, no solve). Under a
+    :class:`~.loads.Load` the twist adds the mobility times the load, ``R(t)⁻¹ E``, from the
+    interpolated resistance samples (a 6×6 solve per evaluation), and a pose-dependent load
+    steps with Runge–Kutta–Munthe-Kaas (four evaluations).
     """
 
-    def __init__(self, gait: Gait, signals: BodySignals) -> None:
+    def __init__(self, gait: Gait, signals: BodySignals,
+                 head_centre: np.ndarray | None = None) -> None:
         self.gait = gait
         self._twist0 = signals.twist
         self._kc = gait.K * gait.c
+        self.head_centre = head_centre
+        self._resist = self._mobility = None
+        if signals.resistance is not None:
+            n = len(signals.t)
+            self._resist = TrigInterpolant(signals.resistance.reshape(n, 36))
+            self._mobility = TrigInterpolant(np.linalg.inv(signals.resistance).reshape(n, 36))
 
-    def twist(self, t: float) -> np.ndarray:
-        """Body twist (U, Ω) of the gait at time t."""
+    def twist(self, t: float, load: Load | None = None, rotation: np.ndarray | None = None
+              ) -> np.ndarray:
+        """Body twist (U, Ω) of the gait at time t; under ``load`` with the body frame's lab
+        orientation ``rotation`` (identity if None), plus the mobility times the load."""
         xi = self._twist0(t)
+        if load is not None and load.active:
+            xi = xi + self._drift0(t, load, np.eye(3) if rotation is None else rotation)
         if self._kc == 0.0:
             return xi
         rot = rotation_z(-self._kc * t)
         return np.concatenate([rot @ xi[:3], rot @ xi[3:] + np.array([0.0, 0.0, self._kc])])
 
+    def resistance(self, t: float) -> np.ndarray:
+        """The swimmer's 6×6 resistance at t in the c = 0 frame (interpolated samples)."""
+        if self._resist is None:
+            raise ValueError("these signals carry no resistance samples")
+        return self._resist(t).reshape(6, 6)
+
+    def mobility(self, t: float) -> np.ndarray:
+        """The swimmer's 6×6 mobility ``R⁻¹`` at t in the c = 0 frame, interpolated from the
+        inverses of the resistance samples (smooth like them; no solve per evaluation)."""
+        if self._mobility is None:
+            raise ValueError("these signals carry no resistance samples")
+        return self._mobility(t).reshape(6, 6)
+
+    def _drift0(self, t: float, load: Load, rotation: np.ndarray) -> np.ndarray:
+        """``R_0(t)⁻¹ E_0``: the load's twist in the c = 0 frame (E rotated into it)."""
+        wrench = load.body_wrench(t, rotation, self.head_centre)
+        if self._kc != 0.0:
+            back = rotation_z(self._kc * t)  # body → c = 0 frame
+            wrench = np.concatenate([back @ wrench[:3], back @ wrench[3:]])
+        return self.mobility(t) @ wrench
+
     def shape_rotation(self, t: float) -> np.ndarray:
         """``R_z(-Kct)``: the body-frame shape at t is the c = 0 shape rotated by this."""
         return rotation_z(-self._kc * t)
 
-    def step(self, state: SwimmerState, dt: float) -> SwimmerState:
-        """Advance by dt (one fourth-order Magnus step)."""
+    def step(self, state: SwimmerState, dt: float, load: Load | None = None) -> SwimmerState:
+        """Advance by dt: one fourth-order Magnus step, or under a pose-dependent load one
+        Runge–Kutta–Munthe-Kaas step."""
+        if load is not None and load.active:
+            if load.pose_dependent:
+                pose = rkmk_step(state.pose, lambda t, p: self.twist(t, load, p.rotation),
+                                 state.t, dt)
+            else:
+                pose = magnus_step(state.pose, lambda t: self.twist(t, load), state.t, dt)
+            return SwimmerState(state.t + dt, pose)
         return SwimmerState(state.t + dt, magnus_step(state.pose, self.twist, state.t, dt))
 
-    def trajectory(self, times: np.ndarray, start: Pose | None = None) -> list[SwimmerState]:
-        """States at increasing ``times`` (one Magnus step between consecutive times), from
+    def trajectory(self, times: np.ndarray, start: Pose | None = None,
+                   load: Load | None = None) -> list[SwimmerState]:
+        """States at increasing ``times`` (one step between consecutive times), from
         ``start`` (default the identity) at ``times[0]``."""
         state = SwimmerState(float(times[0]), Pose.identity() if start is None else start)
         states = [state]
         for t in times[1:]:
-            state = self.step(state, float(t) - state.t)
+            state = self.step(state, float(t) - state.t, load)
             states.append(state)
         return states

@@ -2,7 +2,8 @@
 
 Lengths are scaled by ``1/k_m``, velocities by ``c_m`` and time by ``1/(c_m k_m)``
 (docs/model.md §1);
-force densities (computed with μ = 1) by ``μ c_m``.
+force densities (computed with μ = 1) by ``μ c_m``, forces by ``μ c_m / k_m`` and torques by
+``μ c_m / k_m²``.
 """
 
 from __future__ import annotations
@@ -52,6 +53,15 @@ class Scales:
     def to_si_force_density(self, f, viscosity: float):
         """Dimensionless force per length (μ = 1) → N/m: ``μ c_m f`` (viscosity μ in Pa·s)."""
         return f * (viscosity * self.velocity)
+
+    def to_model_force(self, force_si, viscosity: float):
+        """Force in N → dimensionless (μ = 1): ``F / (μ c_m / k_m)``."""
+        return force_si / (viscosity * self.velocity * self.length)
+
+    def to_model_torque(self, torque_si, viscosity: float):
+        """Torque in N·m → dimensionless: ``T / (μ c_m / k_m²)``; a magnetic moment in A·m²
+        scaled so (with B in T) ``m × B`` is a dimensionless torque."""
+        return torque_si / (viscosity * self.velocity * self.length**2)
 
     def to_model_time(self, t_si):
         """Seconds → dimensionless time."""

@@ -12,7 +12,11 @@ grids (a quick check; the solver resolution is the default either way).
 * ``sbt_vs_rft``: Culicoides and Tenebrio presets, r from 0 to 0.5, Ũ and ⟨U_z⟩ by SBT and RFT;
 * ``asymptotics``: |⟨U_b,z⟩|/r² over (R, K) at r = 0.01, ε = 1e-3 (N = 2): the small-amplitude
   formula (a body-frame mean of U_z), RFT and SBT. Ũ itself is in the CSV: it dips where the
-  period screw's axis tilts away from z, which the formula does not describe.
+  period screw's axis tilts away from z, which the formula does not describe;
+* ``head``: Ũ and η against the head radius for c = 0, 0.4 and 1, Culicoides and Tenebrio,
+  both chiralities (docs/model.md §8.1): without a head c does nothing, with one it does;
+* ``stepout``: a rigid helix with a head steered by a rotating field, its mean speed against
+  the field frequency, with Adler's law (docs/model.md §8.3).
 """
 
 from __future__ import annotations
@@ -31,7 +35,10 @@ from ..model.asymptotics import small_amplitude_speed
 from ..model.certify import swim
 from ..model.chirality import Chirality
 from ..model.errors import SuperhelixError
+from ..model.gait import Gait
+from ..model.head import Head
 from ..model.kinematics import quat_to_matrix
+from ..model.loads import Load
 from ..model.slenderness import log_parameter
 from ..model.species import SPECIES, preset
 from ..model.swimming import PERIOD, Swimmer
@@ -42,7 +49,7 @@ from .store import ResultStore
 
 __all__ = ["FIGURES", "make_figures"]
 
-FIGURES = ("species", "kinematics", "rr_maps", "sbt_vs_rft", "asymptotics")
+FIGURES = ("species", "kinematics", "rr_maps", "sbt_vs_rft", "asymptotics", "head", "stepout")
 CHIRALITIES = tuple(c.label for c in Chirality)
 
 
@@ -71,6 +78,21 @@ TEXTS = {
         ("Left: the small-amplitude RFT formula (docs/model.md §5); middle: finite-amplitude "
          "RFT; right: SBT. All three panels of a row share one colour scale; thin white lines: "
          "every other level.")),
+    "head": (
+        "A head behind the filament: speed and efficiency against its radius (SBT)",
+        ("Colour: major wave speed c; solid: same chirality, dashed: opposite. Grey dotted: the "
+         "headless swimmer, the same for every c. A vanishing head recovers it; a larger head "
+         "makes c matter, because it spins at Kc against the filament (docs/model.md §8.1). "
+         "The dips of Tenebrio (same, c ≠ 0) are physical: there the head's spin nearly "
+         "cancels the rotation per period (below 1°), the screw axis swings off the body axis "
+         "and Ũ, the long-time mean along it, falls while the body-frame mean stays near 0.48 "
+         "(column Ub_z of head.csv; docs/model.md §4.3).")),
+    "stepout": (
+        "Magnetic steering: a rigid helix with a head in a rotating field",
+        ("Dots: mean axial speed of the simulated helix (moment across its axis) against the "
+         "field's angular frequency, both in units of the step-out frequency m·B/R_ΩzΩz from "
+         "the resistance matrix. Line: Adler's law, the field followed up to step-out, then "
+         "the rotation slips, ω − √(ω² − ω_so²) (docs/model.md §8.3).")),
 }
 
 
@@ -111,8 +133,9 @@ class _Context:
                                   f"{failed[0]['error']} (see {store.path})")
         return rows
 
-    def finish(self, fig, name: str) -> Path:
-        """Title and caption of :data:`TEXTS` (the caption under the panels), layout, save."""
+    def finish(self, fig, name: str, bottom: float = 0.04) -> Path:
+        """Title and caption of :data:`TEXTS` (the caption under the panels, in the lowest
+        ``bottom`` of the figure), layout, save."""
         title, caption = TEXTS[name]
         short = sum(self.unconverged.values())
         if short:
@@ -121,7 +144,7 @@ class _Context:
         self.unconverged.clear()
         fig.suptitle(title)
         _caption(fig, caption)
-        fig.tight_layout(rect=(0, 0.04, 1, 1))
+        fig.tight_layout(rect=(0, bottom, 1, 1))
         return self.save(fig, name)
 
     def save(self, fig, name: str) -> Path:
@@ -289,8 +312,124 @@ def _asymptotics(ctx: _Context) -> Path:
     return ctx.finish(fig, "asymptotics")
 
 
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+#: The head figure's species and major wave speeds.
+HEAD_SPECIES = ("culicoides_melleus", "tenebrio_molitor")
+HEAD_SPEEDS = (0.0, 0.4, 1.0)
+
+
+def _screw_angle(screw) -> float:
+    """The rotation angle of a period screw, in degrees."""
+    cos = (np.trace(screw.rotation) - 1.0) / 2.0
+    return math.degrees(math.acos(min(1.0, max(-1.0, cos))))
+
+
+def _head(ctx: _Context) -> Path:
+    radii = np.geomspace(0.1, 30.0, 4 if ctx.reduced else 8)
+    rows: list[dict[str, Any]] = []
+    total = len(HEAD_SPECIES) * len(CHIRALITIES) * len(HEAD_SPEEDS) * (len(radii) + 1)
+    for name in HEAD_SPECIES:
+        for chi in CHIRALITIES:
+            base = preset(name, chi)
+            for c in HEAD_SPEEDS:
+                for b in (0.0, *radii):
+                    gait = base.replace(c=c, head=Head(float(b)) if b else None)
+                    result = swim(gait, tol=ctx.tol)
+                    acc = result.accuracy
+                    rows.append({"species": name, "chirality": chi, "c": c, "head_radius": b,
+                                 "U_tilde": result.U_tilde, "Uz_mean": result.Uz_mean,
+                                 "Ub_z": float(result.Ub_mean[2]),
+                                 "rotation_per_period_deg": _screw_angle(result.screw),
+                                 "eta": result.eta, "error_estimate": acc.estimate,
+                                 "converged": acc.converged})
+                    if ctx.progress is not None:
+                        ctx.progress("head", len(rows), total)
+    _write_csv(ctx.out / "head.csv", rows)
+    ctx.unconverged["head"] = sum(not r["converged"] for r in rows)
+    plt = pyplot("figures")
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), sharex=True)
+    colours = dict(zip(HEAD_SPEEDS, ("tab:blue", "tab:orange", "tab:green"), strict=True))
+    for col, name in enumerate(HEAD_SPECIES):
+        for row, (key, label, scale) in enumerate((("U_tilde", "Ũ (units of c_m)", 1.0),
+                                                   ("eta", "efficiency η (%)", 100.0))):
+            ax = axes[row, col]
+            for chi in CHIRALITIES:
+                style = "-" if chi == "same" else "--"
+                mine = [r for r in rows if r["species"] == name and r["chirality"] == chi]
+                bare = next(r for r in mine if r["head_radius"] == 0.0)
+                ax.axhline(scale * bare[key], color="0.6", ls=":", lw=1)
+                for c in HEAD_SPEEDS:
+                    pts = [r for r in mine if r["c"] == c and r["head_radius"] > 0]
+                    ax.plot([r["head_radius"] for r in pts], [scale * r[key] for r in pts],
+                            style, color=colours[c], marker="o", ms=3,
+                            label=f"c = {c:g}, {chi}")
+            ax.set_xscale("log")
+            ax.set_ylabel(label)
+            ax.set_title(f"{SPECIES[name].latin}")
+            if row == 1:
+                ax.set_xlabel("head radius (units of 1/k_m)")
+    axes[0, 1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=8)
+    return ctx.finish(fig, "head", bottom=0.07)
+
+
+def _stepout(ctx: _Context) -> Path:
+    gait = Gait(R=0.5, K=2.0, r=0.0, c=0.0, N=3.0, a=0.03, chirality=1, head=Head(1.0))
+    result = swim(gait, tol=ctx.tol)
+    swimmer = Swimmer(gait, result.signals, result.solver.head_centre)
+    resist = swimmer.resistance(0.0)
+    step_out = 1.0 / resist[5, 5]  # m·B = 1
+    lock_speed = float(np.linalg.solve(resist, [0, 0, 0, 0, 0, 1.0])[2]
+                       / np.linalg.solve(resist, [0, 0, 0, 0, 0, 1.0])[5])  # U_z per Ω_z
+    fracs = np.linspace(0.2, 3.0, 8 if ctx.reduced else 29)
+    rows = []
+    for k, frac in enumerate(fracs):
+        w = frac * step_out
+        load = Load(moment=[1.0, 0.0, 0.0], field=[1.0, 0.0, 0.0], field_rate=w)
+        periods = 30
+        times = np.linspace(0.0, periods * 2 * math.pi / w, periods * 100 + 1)
+        states = swimmer.trajectory(times, load=load)
+        angle = np.unwrap([math.atan2(m[1, 0], m[0, 0]) for m in
+                           (quat_to_matrix(s.pose.q) for s in states)])
+        # average over whole slip cycles (the lag behind the field passing multiples of 2π)
+        # in the second half, or over the whole second half when locked
+        half = len(times) // 2
+        turns = np.floor((w * times - angle) / (2 * math.pi))[half:]
+        cross = half + np.flatnonzero(np.diff(turns)) + 1
+        i, j = (cross[0], cross[-1]) if len(cross) >= 2 else (half, len(times) - 1)
+        span = times[j] - times[i]
+        speed = (states[j].pose.x[2] - states[i].pose.x[2]) / span
+        rate = (angle[j] - angle[i]) / span
+        adler = w if w <= step_out else w - math.sqrt(w * w - step_out**2)
+        rows.append({"field_frequency": w, "frequency_over_step_out": frac,
+                     "mean_speed": speed, "rotation_rate": rate,
+                     "adler_speed": lock_speed * adler, "step_out": step_out})
+        if ctx.progress is not None:
+            ctx.progress("stepout", k + 1, len(fracs))
+    _write_csv(ctx.out / "stepout.csv", rows)
+    plt = pyplot("figures")
+    fig, ax = plt.subplots(figsize=(8, 5.4))
+    dense = np.linspace(fracs[0], fracs[-1], 400)
+    adler = np.where(dense <= 1, dense, dense - np.sqrt(np.maximum(dense**2 - 1, 0.0)))
+    ref = lock_speed * step_out
+    ax.plot(dense, adler, "k-", lw=1, label="Adler's law")
+    ax.plot(fracs, [r["mean_speed"] / ref for r in rows], "o", color="tab:red",
+            label="simulated")
+    ax.axvline(1.0, color="0.7", lw=0.8, ls="--")
+    ax.set(xlabel="field frequency / step-out frequency",
+           ylabel="mean axial speed / speed at step-out")
+    ax.legend(frameon=False)
+    return ctx.finish(fig, "stepout", bottom=0.1)
+
+
 _MAKERS = {"species": _species, "kinematics": _kinematics, "rr_maps": _rr_maps,
-           "sbt_vs_rft": _sbt_vs_rft, "asymptotics": _asymptotics}
+           "sbt_vs_rft": _sbt_vs_rft, "asymptotics": _asymptotics, "head": _head,
+           "stepout": _stepout}
 
 
 def make_figures(out: str | os.PathLike, reduced: bool = False, only: list[str] | None = None,

@@ -1,0 +1,106 @@
+"""External loads on the swimmer (docs/model.md §8): a force and a torque, in the lab or the
+body frame, applied at the body origin or at the head's centre, and a uniform magnetic field B
+(lab frame, optionally rotating about the lab z axis) acting on a body-fixed moment m with the
+torque ``m × B``. Dimensionless like the core (μ = 1); :mod:`.units` converts SI.
+
+Stokes flow is linear, so the motion under a load is the free swimming plus the swimmer's
+mobility times the load (:meth:`~.swimming.Swimmer.twist`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SuperhelixError
+from .kinematics import cross
+
+__all__ = ["Load", "LOAD_FRAMES", "LoadError"]
+
+LOAD_FRAMES = ("lab", "body")
+
+
+class LoadError(SuperhelixError):
+    """A load that is not three finite numbers, or a frame or point that is not known."""
+
+
+def _vector(name: str, value) -> np.ndarray:
+    try:
+        v = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise LoadError(f"{name} = {value!r} is not three numbers") from None
+    if v.shape != (3,):
+        raise LoadError(f"{name} = {value!r} has {v.size} components: allowed 3 (X,Y,Z)")
+    if not np.all(np.isfinite(v)):
+        raise LoadError(f"{name} = {value!r} is not finite: allowed finite numbers")
+    return v
+
+
+@dataclass(frozen=True)
+class Load:
+    """Loads on the swimmer: ``force`` and ``torque`` in ``frame`` (lab or body), the force
+    applied at the head's centre when ``at_head`` (else at the body origin); the magnetic
+    ``moment`` m (body frame) in the lab ``field`` B rotating about lab z at angular frequency
+    ``field_rate`` (B(t) = R_z(field_rate t) B)."""
+
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    frame: str = "lab"
+    at_head: bool = False
+    moment: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    field: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    field_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("force", "torque", "moment", "field"):
+            object.__setattr__(self, name, _vector(name, getattr(self, name)))
+        if self.frame not in LOAD_FRAMES:
+            raise LoadError(f"load frame = {self.frame!r} is not known: allowed "
+                            f"{', '.join(LOAD_FRAMES)}")
+        rate = float(self.field_rate)
+        if not math.isfinite(rate):
+            raise LoadError(f"field rate = {rate} is not finite")
+        object.__setattr__(self, "field_rate", rate)
+        object.__setattr__(self, "_magnetic", bool(np.any(self.moment) and np.any(self.field)))
+
+    @property
+    def active(self) -> bool:
+        """False when every load is zero (the swimmer is free)."""
+        return bool(np.any(self.force) or np.any(self.torque)
+                    or (np.any(self.moment) and np.any(self.field)))
+
+    @property
+    def pose_dependent(self) -> bool:
+        """True when the body-frame load depends on the orientation (lab-frame force or
+        torque, or a magnetic torque)."""
+        lab = self.frame == "lab" and (np.any(self.force) or np.any(self.torque))
+        return bool(lab or (np.any(self.moment) and np.any(self.field)))
+
+    def field_at(self, t: float) -> np.ndarray:
+        """The lab field at time t."""
+        if self.field_rate == 0.0:
+            return self.field
+        c, s = math.cos(self.field_rate * t), math.sin(self.field_rate * t)
+        b = self.field
+        return np.array([c * b[0] - s * b[1], s * b[0] + c * b[1], b[2]])
+
+    def body_wrench(self, t: float, rotation: np.ndarray, head_centre: np.ndarray | None
+                    ) -> np.ndarray:
+        """Force and torque on the swimmer about the body origin, body components, when the
+        body frame has the lab orientation ``rotation`` (E: body → lab):
+        ``F_b = Eᵀ F`` (lab frame) or F, ``T_b = Eᵀ T`` or T, plus ``x_h × F_b`` at the head and
+        ``m × Eᵀ B(t)``."""
+        force, torque = self.force, self.torque
+        if self.frame == "lab":
+            force, torque = rotation.T @ force, rotation.T @ torque
+        else:
+            torque = torque.copy()
+        if self.at_head:
+            if head_centre is None:
+                raise LoadError("a load at the head needs a head (head_radius > 0)")
+            torque = torque + cross(head_centre, force)
+        if self._magnetic:
+            torque = torque + cross(self.moment, rotation.T @ self.field_at(t))
+        return np.concatenate([force, torque])
