@@ -21,6 +21,7 @@ from superhelix_ros.runtime import (
     validate,
 )
 from superhelix_ros.runtime.config import SolveRequest, preset_fields
+from superhelix_ros.runtime.inputs import LoadInputs
 from superhelix_ros.runtime.parameters import CUSTOM, PARAMETERS
 
 
@@ -52,6 +53,13 @@ def test_default_parameters_are_the_culicoides_opposite_preset_with_si_scales():
     ("species", "homo_sapiens", ["species = 'homo_sapiens'", "culicoides_melleus", CUSTOM]),
     ("chirality", "left", ["chirality = 'left'", "same, opposite"]),
     ("model", "bem", ["model = 'bem'", "sbt, rft"]),
+    ("head_radius", -1.0, ["head_radius = -1.0", "0.0 <= head_radius <= 1000.0"]),
+    ("head_aspect", 0.5, ["head_aspect = 0.5", "1.0 <= head_aspect <= 100.0"]),
+    ("magnetic_moment", [1, 0, 0], ["magnetic_moment = [1, 0, 0] must be three floats"]),
+    ("magnetic_moment", [0.0, 0.0], ["must be three floats", "each -1.0 to 1.0"]),
+    ("magnetic_moment", [0.0, 2.0, 0.0], ["magnetic_moment = [0.0, 2.0, 0.0] is out of range"]),
+    ("magnetic_moment", [0.0, math.nan, 0.0], ["is out of range"]),
+    ("wrench_timeout", -1.0, ["wrench_timeout = -1.0", "0.0 <= wrench_timeout <= 3600.0"]),
 ])
 def test_out_of_range_parameter_is_rejected_naming_value_and_range(name, value, words):
     values = defaults() | {name: value}
@@ -59,6 +67,31 @@ def test_out_of_range_parameter_is_rejected_naming_value_and_range(name, value, 
         validate(values)
     for word in words:
         assert word in str(err.value)
+
+
+def test_a_head_radius_makes_the_gait_headed_and_zero_leaves_it_headless():
+    assert validate(defaults()).gait.head is None
+    cfg = validate(defaults() | {"head_radius": 2.0, "head_aspect": 1.5})
+    assert (cfg.gait.head.radius, cfg.gait.head.aspect) == (2.0, 1.5)
+    assert cfg.solve_key != validate(defaults()).solve_key  # a new solve
+
+
+def test_wrench_and_field_inputs_become_the_dimensionless_load_and_time_out():
+    cfg = validate(defaults() | {"magnetic_moment": (1e-15, 0.0, 0.0), "wrench_timeout": 0.5})
+    clock = {"t": 0.0}
+    inputs = LoadInputs(now=lambda: clock["t"])
+    assert inputs.load(cfg.run, cfg.scales) is None  # no field: the moment does nothing
+    inputs.set_wrench(np.array([0.0, 0.0, 2e-12]), np.zeros(3), "body")
+    load = inputs.load(cfg.run, cfg.scales)
+    mu, sc = cfg.run.viscosity, cfg.scales
+    assert load.frame == "body"
+    assert load.force[2] == pytest.approx(2e-12 / (mu * sc.velocity * sc.length), rel=1e-12)
+    clock["t"] = 0.6
+    assert inputs.load(cfg.run, cfg.scales) is None  # the wrench timed out
+    inputs.set_field(np.array([0.0, 1e-3, 0.0]))
+    load = inputs.load(cfg.run, cfg.scales)
+    torque = np.cross(load.moment, load.field)  # m x B in model units
+    assert torque[2] == pytest.approx(1e-18 / (mu * sc.velocity * sc.length**2), rel=1e-12)
 
 
 def test_cross_field_check_rejects_too_thick_filament_with_the_limit():

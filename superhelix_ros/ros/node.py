@@ -1,7 +1,8 @@
 """The ``swimmer`` node: wiring between ROS 2 and the ROS-free :class:`SwimmerRuntime`.
 
 It declares the parameters of :data:`~superhelix_ros.runtime.parameters.PARAMETERS`, publishes
-:data:`TOPICS` (``/clock`` only with ``publish_clock``), offers ``~/pause`` (SetBool),
+:data:`TOPICS` (``/clock`` only with ``publish_clock``), listens to ``~/wrench``
+(WrenchStamped) and ``~/magnetic_field`` (MagneticField), offers ``~/pause`` (SetBool),
 ``~/reset`` and ``~/step`` (Trigger), and records with ``bag_path`` (docs/ros.md). The
 real-time loop is a thread of its own; the executor serves parameters, services, diagnostics.
 """
@@ -15,7 +16,7 @@ import time
 from collections import Counter
 from typing import Any
 
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -23,11 +24,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import MagneticField, PointCloud2
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
 from msg_adapters.frame import HAS_TF, frame_messages
+from msg_adapters.loads import InputError, field_from_msg, wrench_from_msg
 from msg_adapters.state import Trail
 
 from ..bag.errors import BagError
@@ -107,6 +109,8 @@ class SwimmerNode(Node):
         self.published: Counter[str] = Counter()
         self._closed = False
         self._record(config.run.bag_path)
+        self.create_subscription(WrenchStamped, "~/wrench", self._on_wrench, STATE_QOS)
+        self.create_subscription(MagneticField, "~/magnetic_field", self._on_field, STATE_QOS)
         self.create_service(SetBool, "~/pause", self._on_pause, qos_profile=SERVICE_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=SERVICE_QOS)
         self.create_service(Trigger, "~/step", self._on_step, qos_profile=SERVICE_QOS)
@@ -178,6 +182,29 @@ class SwimmerNode(Node):
         if config is not None:
             keep = [k for k, spec in PARAMETERS.items() if spec.solve]
             self.set_parameters([Parameter(k, value=config.values[k]) for k in keep])
+
+    # ------------------------------------------------------------------ loads
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        run = self.runtime.config.run
+        try:
+            force, torque, frame = wrench_from_msg(msg, run.world_frame, run.body_frame)
+        except InputError as err:
+            self._dropped("wrench", err)
+            return
+        self.runtime.inputs.set_wrench(force, torque, frame)
+
+    def _on_field(self, msg: MagneticField) -> None:
+        try:
+            field = field_from_msg(msg, self.runtime.config.run.world_frame)
+        except InputError as err:
+            self._dropped("magnetic_field", err)
+            return
+        self.runtime.inputs.set_field(field)
+
+    def _dropped(self, topic: str, err: InputError) -> None:
+        count = self.runtime.inputs.drop(topic)
+        self.get_logger().warning(f"~/{topic} message dropped ({count} so far): {err}",
+                                  throttle_duration_sec=5.0)
 
     def _log(self, level: str, text: str) -> None:
         logger = self.get_logger()  # one call site per severity (rclpy requires it)

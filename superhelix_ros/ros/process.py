@@ -14,6 +14,11 @@ from collections.abc import Callable
 import rclpy
 import rclpy.exceptions
 from rclpy.executors import SingleThreadedExecutor
+
+try:  # rclpy's C++ events executor: a callback costs a fraction of the Python executor's
+    from rclpy.experimental.events_executor import EventsExecutor
+except ImportError:  # pragma: no cover - older rclpy
+    EventsExecutor = None
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
@@ -72,7 +77,8 @@ def run(prog: str, argv: list[str], make_node: Callable[[], Node],
         if work is not None:
             work(node, stop)
         else:
-            executor = SingleThreadedExecutor()
+            executor = EventsExecutor() if EventsExecutor is not None else \
+                SingleThreadedExecutor()
             executor.add_node(node)
             deadline = None if duration is None else time.monotonic() + duration
             while not stop.is_set():

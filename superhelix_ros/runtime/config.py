@@ -16,6 +16,7 @@ from typing import Any
 
 from ..model.errors import SuperhelixError
 from ..model.gait import GAIT_FIELDS, Gait
+from ..model.head import Head
 from ..model.resolution import default_resolution
 from ..model.species import gait_from, preset
 from ..model.units import Scales
@@ -54,6 +55,8 @@ class RunSettings:
     diagnostics_rate: float
     viscosity: float
     bag_path: str
+    magnetic_moment: tuple[float, float, float]
+    wrench_timeout: float
 
     @property
     def tick_dt(self) -> float:
@@ -148,6 +151,8 @@ def validate(values: Mapping[str, Any]) -> SwimmerConfig:
     try:
         species = None if vals["species"] == CUSTOM else vals["species"]
         gait = gait_from(species, vals["chirality"], **{k: vals[k] for k in GAIT_FIELDS})
+        if vals["head_radius"] > 0:
+            gait = gait.replace(head=Head(vals["head_radius"], vals["head_aspect"]))
         gait, scales, dimensionless = _scales(vals, gait)
         resolution = _resolution(vals, gait)
     except ConfigError:

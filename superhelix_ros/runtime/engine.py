@@ -18,6 +18,7 @@ import numpy as np
 
 from ..model.certify import swim
 from ..model.kinematics import Pose, quat_to_matrix
+from ..model.loads import Load
 from ..model.record import RunRecord
 from ..model.swimming import PERIOD, Swimmer, SwimmerState, SwimResult, TrigInterpolant
 from ..model.units import Scales
@@ -51,7 +52,8 @@ class PreparedGait:
         #: why the refinement of a provisional gait failed ('' if it did not)
         self.refinement_error = ""
         self.scales: Scales = config.scales
-        self.swimmer = Swimmer(config.gait, result.signals)
+        self.swimmer = Swimmer(config.gait, result.signals,
+                               None if result.solver is None else result.solver.head_centre)
         self.solver = result.solver
         n = result.signals.f.shape[1]
         self._force = TrigInterpolant(result.signals.f.reshape(len(result.signals.t), n * 3))
@@ -100,9 +102,11 @@ class PreparedGait:
         """Long-time mean lab velocity (m/s) from the initial orientation."""
         return self.scales.to_si_velocity(self.result.U_mean)
 
-    def body_twist_si(self, t_si: float) -> tuple[np.ndarray, np.ndarray]:
-        """Body-frame U (m/s) and Ω (rad/s) at simulation time t (s)."""
-        xi = self.swimmer.twist(float(self.scales.to_model_time(t_si)))
+    def body_twist_si(self, t_si: float, load: Load | None = None,
+                      rotation: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Body-frame U (m/s) and Ω (rad/s) at simulation time t (s), under ``load``
+        (dimensionless) with the body's lab orientation ``rotation``."""
+        xi = self.swimmer.twist(float(self.scales.to_model_time(t_si)), load, rotation)
         return self.scales.to_si_velocity(xi[:3]), self.scales.to_si_rate(xi[3:])
 
     def body_flagellum(self, t_si: float, stride: int = 1,
@@ -142,7 +146,8 @@ def prepare(config: SwimmerConfig, progress: Callable[[str], None] | None = None
 class Simulation:
     """One swimmer in real time: SI time ``t``, lab pose, fixed sub-steps, pause, reset, swap.
 
-    :meth:`advance` moves the state by ``dt`` seconds in ``ceil(dt / h)`` equal Magnus steps,
+    :meth:`advance` moves the state by ``dt`` seconds in ``ceil(dt / h)`` equal Magnus steps
+    (Runge–Kutta–Munthe-Kaas under a pose-dependent :attr:`load`),
     ``h = period / steps_per_period``; every call lands exactly on ``t + dt``. The period
     screw is resolved to ~1e-7 relative with 8 steps per period and positions within a period
     to ~1e-6 (the body twist has only a few harmonics), hence that default.
@@ -151,6 +156,8 @@ class Simulation:
     def __init__(self, prepared: PreparedGait, steps_per_period: int = 8) -> None:
         self.prepared = prepared
         self.steps_per_period = steps_per_period
+        #: the load in force (dimensionless, docs/model.md §8); None: free swimming
+        self.load: Load | None = None
         self.t = 0.0
         self.x = np.zeros(3)
         self.q = np.array([1.0, 0.0, 0.0, 0.0])
@@ -169,7 +176,7 @@ class Simulation:
         state = SwimmerState(float(scales.to_model_time(self.t)),
                              Pose(self.x / scales.length, self.q))
         for _ in range(n):
-            state = prep.swimmer.step(state, h)
+            state = prep.swimmer.step(state, h, self.load)
         self.t += dt
         self.x = state.pose.x * scales.length
         self.q = state.pose.q
@@ -190,8 +197,8 @@ class Simulation:
         self.prepared = prepared
 
     def twist(self) -> tuple[np.ndarray, np.ndarray]:
-        """Body-frame U (m/s), Ω (rad/s) now."""
-        return self.prepared.body_twist_si(self.t)
+        """Body-frame U (m/s), Ω (rad/s) now (under the load in force)."""
+        return self.prepared.body_twist_si(self.t, self.load, quat_to_matrix(self.q))
 
     def flagellum(self, stride: int = 1, viscosity: float = 1e-3) -> Flagellum:
         """The centreline now, in the world frame (``x + E X``, force ``E f``); viscosity in

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..model.errors import SuperhelixError
+from ..model.head import MAX_HEAD_ASPECT, MAX_HEAD_RADIUS
 from ..model.solvers import MODELS
 from ..model.species import preset, species_names
 
@@ -23,7 +24,8 @@ CUSTOM = "custom"
 #: Changing one of these re-derives the gait fields from the preset.
 PRESET_KEYS = ("species", "chirality")
 #: How each parameter type is called in messages and docs (the ROS names in brackets).
-TYPE_NAMES = {bool: "bool", int: "integer", float: "float", str: "string"}
+TYPE_NAMES = {bool: "bool", int: "integer", float: "float", str: "string",
+              tuple: "float[3]"}
 
 
 class ConfigError(SuperhelixError):
@@ -56,6 +58,8 @@ class ParamSpec:
         if self.kind in (int, float):
             fmt = repr if self.kind is float else str
             return f"{fmt(self.kind(self.low))} <= {self.name} <= {fmt(self.kind(self.high))}"
+        if self.kind is tuple:
+            return f"three floats, each {self.low!r} to {self.high!r}"
         if self.choices is not None:
             return "one of " + ", ".join(self.choices)
         if self.kind is bool:
@@ -67,6 +71,8 @@ class ParamSpec:
         e.g. ``publish_rate = 500 must be a float (write 500.0): allowed 1.0 <= publish_rate
         <= 1000.0``."""
         kind = self.kind
+        if kind is tuple:
+            return self._check_vector(value)
         ok_type = isinstance(value, kind) and not (kind is not bool and isinstance(value, bool))
         if not ok_type:
             hint = ""
@@ -80,6 +86,22 @@ class ParamSpec:
         if self.choices is not None and value not in self.choices:
             raise ConfigError(f"{self.name} = {value!r} is not allowed: allowed {self.allowed}")
         return value
+
+
+    def _check_vector(self, value: Any) -> tuple[float, ...]:
+        """Three finite floats within [low, high] (a list, tuple or array.array)."""
+        try:
+            items = list(value)
+        except TypeError:
+            items = None
+        if (isinstance(value, str) or items is None or len(items) != 3
+                or not all(isinstance(v, float) for v in items)):
+            raise ConfigError(f"{self.name} = {value!r} must be three floats (write 1.0, not "
+                              f"1): allowed {self.allowed}")
+        if not all(math.isfinite(v) and self.low <= v <= self.high for v in items):
+            raise ConfigError(f"{self.name} = {items!r} is out of range: allowed "
+                              f"{self.allowed}")
+        return tuple(float(v) for v in items)
 
 
 _CULICOIDES = preset("culicoides_melleus", "opposite")
@@ -98,6 +120,11 @@ PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
     ParamSpec("N", _CULICOIDES.N, "major wavelengths on the body (> 0)", 0.0, 20.0, solve=True),
     ParamSpec("a", _CULICOIDES.a, "filament radius a_r k_m (> 0, eps = a/L <= 0.05)", 0.0,
               10.0, solve=True),
+    ParamSpec("head_radius", 0.0, "equatorial radius of a rigid head behind the filament, "
+              "dimensionless like R (0: headless; docs/model.md §8)", 0.0, MAX_HEAD_RADIUS,
+              solve=True),
+    ParamSpec("head_aspect", 1.0, "polar/equatorial semi-axis of the head (1: a sphere)",
+              1.0, MAX_HEAD_ASPECT, solve=True),
     ParamSpec("model", "sbt", "hydrodynamic model", choices=tuple(MODELS), solve=True),
     ParamSpec("tolerance", 1e-4, "relative accuracy of U~ and eta the solve is certified to",
               1e-8, 0.1, solve=True),
@@ -110,8 +137,13 @@ PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
               solve=True),
     ParamSpec("time_scale", 0.0, "1/(c_m k_m) (0: from the species)", 0.0, 1000.0, unit="s",
               solve=True),
-    ParamSpec("viscosity", 1e-3, "fluid viscosity for the force density", 1e-6, 100.0,
-              unit="Pa s"),
+    ParamSpec("viscosity", 1e-3, "fluid viscosity for the force density and the loads", 1e-6,
+              100.0, unit="Pa s"),
+    # loads (docs/ros.md, "Loads")
+    ParamSpec("magnetic_moment", (0.0, 0.0, 0.0), "body-frame magnetic moment m; the torque "
+              "is m x B with B from ~/magnetic_field", -1.0, 1.0, unit="A m^2"),
+    ParamSpec("wrench_timeout", 1.0, "a ~/wrench is dropped this long after it arrived (0: "
+              "held until the next)", 0.0, 3600.0, unit="s"),
     # the run
     ParamSpec("publish_rate", 200.0, "pose, twist, odometry (and /clock, /tf) rate", 1.0,
               1000.0, unit="Hz"),

@@ -20,6 +20,7 @@ from .config import SwimmerConfig
 from .diagnostics import DiagnosticsWindow, status
 from .engine import Flagellum, PreparedGait, Simulation, prepare
 from .gait_worker import GaitChange, GaitWorker
+from .inputs import LoadInputs
 from .ticks import TickClock
 
 __all__ = ["Frame", "SwimmerRuntime"]
@@ -79,6 +80,8 @@ class SwimmerRuntime:
         self.sim = Simulation(self.prepared, config.run.steps_per_period)
         self.clock = TickClock(config.run.publish_rate, config.run.tick_dt, 0.0, now)
         self.window = DiagnosticsWindow(0.0, now)
+        #: wrench, field and moment fed by the front end (applied from the next tick)
+        self.inputs = LoadInputs(now)
         self.paused = False
         self.gait_error = ""
         self.gait_changes = 0
@@ -181,6 +184,7 @@ class SwimmerRuntime:
             previous, now, skipped = self.clock.advance()
             need = self.clock.sim_time() - self.sim.t
             most = self.sim.span(MAX_STEPS_PER_TICK)
+            self._update_load()
             self.sim.advance(min(need, most))
             if need > most:  # the schedule goes on from here: real time, not the lost span
                 self.behind += need - most
@@ -188,6 +192,10 @@ class SwimmerRuntime:
             frame = self._frame(previous, now)
             self.window.tick(time.perf_counter() - start, skipped, frame.flagellum is not None)
             return frame
+
+    def _update_load(self) -> None:
+        """The load of the inputs in force now, in the running gait's scales."""
+        self.sim.load = self.inputs.load(self.config.run, self.prepared.scales)
 
     def _frame(self, previous: int, now: int, everything: bool = False,
                reset: bool = False) -> Frame:
@@ -217,6 +225,7 @@ class SwimmerRuntime:
                 return None, "step is only allowed while paused: call ~/pause with data: true"
             self._take_change()
             dt = self.config.run.tick_dt
+            self._update_load()
             self.sim.advance(dt)
             return self._frame(0, 0, everything=True), (f"stepped {dt:.6g} s to t = "
                                                         f"{self.sim.t:.6f} s")
@@ -272,5 +281,10 @@ class SwimmerRuntime:
                 "efficiency": prep.result.eta,
                 "recording": recording,
                 "recorded_messages": recorded,
+                "head_radius": cfg.values["head_radius"],
+                "wrench_active": self.inputs.wrench(self.config.run.wrench_timeout) is not None,
+                "magnetic_field_T": self.inputs.field.tolist(),
+                "wrench_dropped": self.inputs.dropped["wrench"],
+                "magnetic_field_dropped": self.inputs.dropped["magnetic_field"],
             }
             return level, message, values

@@ -1,0 +1,79 @@
+"""The loads a front end feeds the running swimmer (docs/ros.md, "Loads"), without ROS: the last
+wrench (SI force and torque, lab or body frame, held until the next or ``wrench_timeout``), the
+last magnetic field (lab frame, T) and the body's magnetic moment (a parameter), turned into the
+dimensionless :class:`~..model.loads.Load` of the next tick. Malformed inputs are counted.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from ..model.loads import Load
+from ..model.units import Scales
+from .config import RunSettings
+
+__all__ = ["LoadInputs"]
+
+
+class LoadInputs:
+    """Latest inputs, thread-safe (subscriptions write, the tick thread reads)."""
+
+    def __init__(self, now: Callable[[], float] = time.monotonic) -> None:
+        self._now = now
+        self._lock = threading.Lock()
+        self._wrench: tuple[np.ndarray, np.ndarray, str, float] | None = None
+        self._field = np.zeros(3)
+        #: inputs dropped as malformed, by topic
+        self.dropped: dict[str, int] = {"wrench": 0, "magnetic_field": 0}
+
+    def set_wrench(self, force: np.ndarray, torque: np.ndarray, frame: str) -> None:
+        """A new wrench on the swimmer in N and N·m, ``frame`` 'lab' or 'body' (at the body
+        origin), from now on."""
+        with self._lock:
+            self._wrench = (np.array(force, float), np.array(torque, float), frame,
+                            self._now())
+
+    def set_field(self, field: np.ndarray) -> None:
+        """A new uniform magnetic field in T (lab frame), from now on."""
+        with self._lock:
+            self._field = np.array(field, float)
+
+    def drop(self, topic: str) -> int:
+        """Count a malformed input on ``topic``; returns the count."""
+        with self._lock:
+            self.dropped[topic] = self.dropped.get(topic, 0) + 1
+            return self.dropped[topic]
+
+    def wrench(self, timeout: float) -> tuple[np.ndarray, np.ndarray, str] | None:
+        """The wrench in force (None if none or older than ``timeout`` s; 0: no timeout)."""
+        with self._lock:
+            w = self._wrench
+        if w is None or (timeout > 0 and self._now() - w[3] > timeout):
+            return None
+        return w[0], w[1], w[2]
+
+    @property
+    def field(self) -> np.ndarray:
+        """The field in force (T, lab)."""
+        with self._lock:
+            return self._field.copy()
+
+    def load(self, run: RunSettings, scales: Scales) -> Load | None:
+        """The dimensionless load of the next tick (None: free swimming): the wrench scaled
+        by ``μ c_m / k_m`` (force) and ``μ c_m / k_m²`` (torque), the moment by the torque
+        scale so that ``m × B`` (B in T) is a dimensionless torque."""
+        wrench = self.wrench(run.wrench_timeout)
+        field = self.field
+        moment = np.array(run.magnetic_moment)
+        if wrench is None and not (np.any(field) and np.any(moment)):
+            return None
+        mu = run.viscosity
+        force, torque, frame = wrench if wrench is not None else (np.zeros(3), np.zeros(3),
+                                                                   "lab")
+        return Load(force=scales.to_model_force(force, mu),
+                    torque=scales.to_model_torque(torque, mu), frame=frame,
+                    moment=scales.to_model_torque(moment, mu), field=field)
