@@ -36,7 +36,7 @@ from .model import (
 from .model.accuracy import TOLERANCE, check_tolerance
 from .model.head import MAX_HEAD_ASPECT, MAX_HEAD_RADIUS, Head
 from .model.loaded_motion import MAX_PERIODS, LoadedMotion, check_periods, loaded_motion
-from .model.loads import LOAD_FRAMES, Load
+from .model.loads import LOAD_FRAMES, MAX_FIELD_RATE, Load
 from .model.record import strict_json
 from .model.resistance import gait_resistance
 from .model.species import wavelength_factor
@@ -55,8 +55,9 @@ def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float |
     chi = Chirality.parse(args.chirality or DEFAULT_CHIRALITY)
     head = None
     if args.head_radius is not None:
-        head = Head(args.head_radius, args.head_aspect, args.head_gap)
-    elif args.head_aspect != 1.0 or args.head_gap is not None:
+        aspect = 1.0 if args.head_aspect is None else args.head_aspect
+        head = Head(args.head_radius, aspect, args.head_gap)
+    elif args.head_aspect is not None or args.head_gap is not None:
         raise SuperhelixError("--head-aspect and --head-gap need --head-radius")
     if args.species:
         sp = get_species(args.species)
@@ -73,7 +74,7 @@ def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float |
 def _add_gait_arguments(p: argparse.ArgumentParser) -> None:
     """The gait options shared by simulate and resistance."""
     p.add_argument("--species", help=f"preset: one of {', '.join(species_names())}")
-    p.add_argument("--chirality", default=DEFAULT_CHIRALITY,
+    p.add_argument("--chirality",
                    help="same or opposite: minor vs major helix (default: opposite, as the "
                         "node)")
     for name in GAIT_FIELDS:
@@ -82,27 +83,38 @@ def _add_gait_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--head-radius", type=float, metavar="B",
                    help="a rigid head of equatorial radius B behind the filament (dimensionless "
                         f"like every length, 0 < B <= {MAX_HEAD_RADIUS:g}; default: headless)")
-    p.add_argument("--head-aspect", type=float, default=1.0, metavar="A",
+    p.add_argument("--head-aspect", type=float, metavar="A",
                    help="prolate head: polar/equatorial semi-axis, 1 <= A <= "
                         f"{MAX_HEAD_ASPECT:g} (default 1, a sphere)")
     p.add_argument("--head-gap", type=float, metavar="G",
                    help="head to filament's lowest point (default 2a)")
 
 
-def _load_from_args(args: argparse.Namespace) -> Load | None:
-    """The load of ``simulate``'s options (None: free swimming)."""
-    given = [args.force, args.torque, args.field, args.moment]
-    if all(v is None for v in given) and args.field_frequency == 0.0:
-        return None
+def _load_from_args(args: argparse.Namespace, gait: Gait) -> Load | None:
+    """The load of ``simulate``'s options (None: free swimming); an option that would do
+    nothing is refused."""
+    wrench = args.force is not None or args.torque is not None
+    if (args.load_frame is not None or args.load_at is not None) and not wrench:
+        raise SuperhelixError("--load-frame and --load-at need --force or --torque")
     if (args.field is None) != (args.moment is None):
         raise SuperhelixError("a magnetic torque needs both --field and --moment")
-    zero = "0,0,0"
-    return Load(force=parse_vector("--force", args.force or zero),
-                torque=parse_vector("--torque", args.torque or zero), frame=args.load_frame,
-                at_head=args.load_at == "head", moment=parse_vector("--moment",
-                                                                     args.moment or zero),
-                field=parse_vector("--field", args.field or zero),
-                field_rate=args.field_frequency)
+    if args.field_frequency is not None and args.field is None:
+        raise SuperhelixError("--field-frequency needs --field and --moment")
+    if args.periods is not None and not wrench and args.field is None:
+        raise SuperhelixError("--periods needs a load (--force, --torque or --field and "
+                              "--moment): free swimming is periodic, its mean is exact")
+    if not wrench and args.field is None:
+        return None
+    if args.load_at == "head" and gait.head is None:
+        raise SuperhelixError("--load-at head needs a head (--head-radius)")
+
+    def vector(option: str, text: str | None) -> np.ndarray:
+        return np.zeros(3) if text is None else parse_vector(option, text)
+
+    return Load(force=vector("--force", args.force), torque=vector("--torque", args.torque),
+                frame=args.load_frame or "lab", at_head=args.load_at == "head",
+                moment=vector("--moment", args.moment), field=vector("--field", args.field),
+                field_rate=args.field_frequency or 0.0)
 
 
 def parse_vector(option: str, text: str) -> np.ndarray:
@@ -119,11 +131,9 @@ def parse_vector(option: str, text: str) -> np.ndarray:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``superhelix simulate``: mean swimming of one gait, certified to ``--tol``."""
     gait, species, factor = _gait_from_args(args)
-    load = _load_from_args(args)
-    if load is not None and args.periods is None:
-        args.periods = 10.0
+    load = _load_from_args(args, gait)
     if load is not None:  # refuse a bad --periods before the solve
-        args.periods = check_periods(args.periods)
+        args.periods = check_periods(10.0 if args.periods is None else args.periods)
     result = swim(gait, model=args.model, modes=args.modes, panels=args.panels,
                   time_samples=args.time_samples, tol=args.tol)
     record = RunRecord.from_result(result, species=species)
@@ -136,6 +146,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if motion is not None:
             out["loaded"] = _loaded_json(motion)
         print(json.dumps(out, allow_nan=False))
+        _warn_loaded(motion, acc.tolerance)
         if not acc.converged:
             print(f"superhelix: warning: not converged to {acc.tolerance:g}: {acc.summary()}",
                   file=sys.stderr)
@@ -176,6 +187,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"             error estimate {motion.error:.1e} (end position: steps halved "
               f"{motion.integration_error:.1e}, {motion.time_samples // 2} instead of "
               f"{motion.time_samples} time samples {motion.sampling_error:.1e})")
+        _warn_loaded(motion, acc.tolerance)
     if gait.has_scales:
         sc = Scales.from_wave(gait.k_m, gait.c_m)
         print(f"physical     mean speed {sc.to_si_velocity(result.U_tilde) * 1e6:.4g} um/s, "
@@ -275,6 +287,13 @@ def cmd_parameters(args: argparse.Namespace) -> int:
     return 0
 
 
+def _warn_loaded(motion: LoadedMotion | None, tolerance: float) -> None:
+    if motion is not None and not motion.error <= tolerance:
+        print(f"superhelix: warning: the loaded motion is not converged to {tolerance:g}: "
+              f"error estimate {motion.error:.1e} (fewer --periods or a weaker load)",
+              file=sys.stderr)
+
+
 def _loaded_json(motion: LoadedMotion) -> dict[str, Any]:
     load = motion.load
     return {"periods": motion.periods, "U_mean": motion.U_mean.tolist(),
@@ -292,16 +311,17 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     """``superhelix resistance``: 6×6 resistance matrix of a rigid helix, or of a gait frozen
     at the phase ``--t`` (with its head)."""
     helix = [args.turns, args.pitch_angle, args.eps]
-    gaitwise = args.species is not None or any(getattr(args, k) is not None
-                                               for k in GAIT_FIELDS) \
-        or args.head_radius is not None
+    gaitwise = args.species is not None or any(
+        getattr(args, k) is not None for k in (*GAIT_FIELDS, "chirality", "head_radius",
+                                               "head_aspect", "head_gap", "t"))
     if gaitwise and any(v is not None for v in helix):
         raise SuperhelixError("give a rigid helix (--turns --pitch-angle --eps) or a gait "
                               "(--species or --R --K --r --N --a), not both")
     start = time.perf_counter()
     if gaitwise:
         gait, species, _ = _gait_from_args(args)
-        R, res = gait_resistance(gait, args.t, model=args.model, modes=args.modes)
+        args.t = 0.0 if args.t is None else args.t
+        R, res, estimate = gait_resistance(gait, args.t, model=args.model, modes=args.modes)
         eps = gait.epsilon
         what = {"gait": gait.as_dict(), "species": species, "t": args.t}
         title = (f"{species or 'gait'} ({gait.chirality.label}) frozen at t = {args.t:g}"
@@ -313,8 +333,8 @@ def cmd_resistance(args: argparse.Namespace) -> int:
         if missing:
             raise SuperhelixError("a rigid helix needs --turns, --pitch-angle and --eps "
                                   f"(missing {', '.join(missing)}), or give a gait")
-        R, res = helix_resistance(args.turns, args.pitch_angle, args.eps, model=args.model,
-                                  modes=args.modes)
+        R, res, estimate = helix_resistance(args.turns, args.pitch_angle, args.eps,
+                                            model=args.model, modes=args.modes)
         eps = args.eps
         what = {"turns": args.turns, "pitch_angle": args.pitch_angle, "eps": args.eps}
         title = (f"rigid helix: {args.turns:g} turns, pitch angle {args.pitch_angle:g} deg, "
@@ -324,9 +344,13 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     physical = smallest > 0  # Stokes drag dissipates: R must be positive definite
     if args.json:
         print(json.dumps({"R": R.tolist(), **what, "model": args.model, "modes": res.modes,
-                          "positive_definite": physical, "wall_time": wall}))
+                          "error_estimate": estimate, "positive_definite": physical,
+                          "wall_time": wall}))
     else:
-        _print_resistance(f"{title}, model {args.model}, modes {res.modes}", R, wall)
+        _print_resistance(f"{title}, model {args.model}, modes {res.modes}", R, wall,
+                          "RFT: no modes to estimate" if estimate is None else
+                          f"error estimate {estimate:.1e} (the largest change of an entry, "
+                          f"relative to the largest entry, at {int(0.85 * res.modes)} modes)")
     if not physical:
         limit = definiteness_limit(eps) if args.model == "sbt" else None
         hint = (f" ({res.modes} modes, definiteness limit {limit} at eps = {eps:g}: "
@@ -338,11 +362,12 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_resistance(title: str, R: np.ndarray, wall: float) -> None:
+def _print_resistance(title: str, R: np.ndarray, wall: float, accuracy: str) -> None:
     print(title)
     print("R (rows: Fx Fy Fz Tx Ty Tz on the fluid; columns: Ux Uy Uz Wx Wy Wz), mu = 1")
     for row in R:
         print("  " + " ".join(f"{x:+11.5f}" for x in row))
+    print(f"accuracy  {accuracy}")
     print(f"wall time {wall:.3f} s")
 
 
@@ -568,15 +593,16 @@ def build_parser() -> argparse.ArgumentParser:
         "of mu c_m/k_m^2; with a load the motion is run for --periods and its mean reported")
     loads.add_argument("--force", metavar="FX,FY,FZ", help="external force on the swimmer")
     loads.add_argument("--torque", metavar="TX,TY,TZ", help="external torque on the swimmer")
-    loads.add_argument("--load-frame", choices=LOAD_FRAMES, default="lab",
+    loads.add_argument("--load-frame", choices=LOAD_FRAMES,
                        help="frame of --force and --torque (default lab)")
-    loads.add_argument("--load-at", choices=("origin", "head"), default="origin",
+    loads.add_argument("--load-at", choices=("origin", "head"),
                        help="where the force acts (default the body origin)")
     loads.add_argument("--field", metavar="BX,BY,BZ", help="uniform magnetic field (lab)")
     loads.add_argument("--moment", metavar="MX,MY,MZ", help="magnetic moment (body frame); "
                        "the torque is m x B")
-    loads.add_argument("--field-frequency", type=float, default=0.0, metavar="W",
-                       help="the field rotates about lab z at angular frequency W (default 0)")
+    loads.add_argument("--field-frequency", type=float, metavar="W",
+                       help="the field rotates about lab z at angular frequency W, rad per time "
+                            f"unit, |W| <= {MAX_FIELD_RATE:g} (default 0)")
     loads.add_argument("--periods", type=float, metavar="P",
                        help=f"periods to run under the load (default 10, at most {MAX_PERIODS})")
     sim.add_argument("--modes", type=int, help="Legendre modes, fixed (default: adaptive)")
@@ -601,7 +627,7 @@ def build_parser() -> argparse.ArgumentParser:
     res.add_argument("--pitch-angle", type=float, help="rigid helix: degrees")
     res.add_argument("--eps", type=float, help="rigid helix: a_max / L")
     _add_gait_arguments(res)
-    res.add_argument("--t", type=float, default=0.0, help="gait: the phase (default 0)")
+    res.add_argument("--t", type=float, help="gait: the phase (default 0)")
     res.add_argument("--modes", type=int)
     res.add_argument("--model", choices=("sbt", "rft"), default="sbt")
     res.add_argument("--json", action="store_true")

@@ -54,6 +54,7 @@ def test_resistance_of_a_frozen_gait_is_symmetric_and_a_head_adds_drag():
                  "--json")
     assert headed.returncode == 0, headed.stderr
     R0, R1 = np.array(plain["R"]), np.array(json.loads(headed.stdout)["R"])
+    assert 0 < json.loads(headed.stdout)["error_estimate"] < 1e-4
     for R in (R0, R1):
         assert np.abs(R - R.T).max() < 1e-3 * np.abs(R).max()
         assert np.linalg.eigvalsh(0.5 * (R + R.T))[0] > 0
@@ -104,10 +105,24 @@ def test_command_line_gait_overrides_the_preset_without_correction():
         (["simulate", "--species", "lygaeus", "--head-radius", "1", "--head-aspect", "0.5"],
          "head_aspect = 0.5 is out of range: allowed 1 <= head_aspect <= 100"),
         (["simulate", "--species", "lygaeus", "--force", "0,0,1", "--periods", "0"],
-         "periods = 0 is out of range: allowed 0 < periods <= 1000"),
+         "periods = 0 is out of range: allowed 0.01 <= periods <= 1000"),
         (["simulate", "--species", "lygaeus", "--field", "0,0,1"],
          "a magnetic torque needs both --field and --moment"),
         (["resistance", "--species", "lygaeus", "--turns", "3"], "not both"),
+        (["resistance", "--turns", "3", "--pitch-angle", "40", "--eps", "0.01", "--t", "5"],
+         "not both"),
+        (["simulate", "--species", "lygaeus", "--field-frequency", "5"],
+         "--field-frequency needs --field and --moment"),
+        (["simulate", "--species", "lygaeus", "--force", ""], "--force '' is not three numbers"),
+        (["simulate", "--species", "lygaeus", "--force", "0,0,1", "--load-at", "head"],
+         "--load-at head needs a head (--head-radius)"),
+        (["simulate", "--species", "lygaeus", "--periods", "3"], "--periods needs a load"),
+        (["simulate", "--species", "lygaeus", "--force", "1e20,0,0"],
+         "allowed <= 10, a load of at most"),
+        (["simulate", "--species", "lygaeus", "--field", "1,0,0", "--moment", "0,1,0",
+          "--field-frequency", "1e308"], "allowed |field_frequency| <= 10"),
+        (["simulate", "--species", "lygaeus", "--head-radius", "1", "--head-gap", "0.01"],
+         "head_gap = 0.01 is out of range: allowed head_gap > a"),
         (["resistance", "--species", "lygaeus", "--t", "nan"], "t = nan is not finite"),
     ],
 )

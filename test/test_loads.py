@@ -11,8 +11,8 @@ import pytest
 
 from superhelix_ros.model import Gait, Resolution, make_solver, preset, swim
 from superhelix_ros.model.errors import GaitError
-from superhelix_ros.model.head import Head, spheroid_coefficients
-from superhelix_ros.model.kinematics import quat_to_matrix
+from superhelix_ros.model.head import Head, faxen_rows, head_flow_fields, spheroid_coefficients
+from superhelix_ros.model.kinematics import Pose, quat_to_matrix, rkmk_step
 from superhelix_ros.model.loads import Load, LoadError
 from superhelix_ros.model.swimming import PERIOD, Swimmer, integrate
 
@@ -49,6 +49,58 @@ def test_spheroid_resistance_is_continuous_at_the_series_switch_and_slender_at_l
     # a prolate spheroid is harder to move across than along its axis
     R = Head(1.0, 3.0).resistance()
     assert R[0, 0] > R[2, 2] and R[3, 3] > R[5, 5]
+
+
+def test_the_sphere_s_flow_meets_no_slip_on_its_surface_when_it_translates_and_spins():
+    b, centre = 0.7, np.array([0.1, -0.2, 0.3])
+    head = Head(b)
+    normals = np.random.default_rng(1).normal(size=(50, 3))
+    points = centre + b * normals / np.linalg.norm(normals, axis=1)[:, None]
+    U, W = np.array([0.3, -0.5, 0.2]), np.array([0.4, 0.1, -0.7])
+    load = head.resistance() @ np.concatenate([U, W])  # its force and torque on the fluid
+    flow = np.einsum("qaj,j->qa", head_flow_fields(points, centre, head), load)
+    assert np.abs(flow - (U + np.cross(W, points - centre))).max() < 1e-13
+
+
+def test_faxen_rows_give_the_flow_and_half_the_vorticity_of_point_forces_at_the_head():
+    head, centre = Head(0.5), np.zeros(3)
+    rng = np.random.default_rng(2)
+    X, w, f = rng.normal(size=(7, 3)) * 3 + 4, rng.random(7), rng.normal(size=(7, 3))
+
+    def flow(x):  # of the forces -w f (the filament's on the fluid) at X
+        r = x - X
+        d = np.linalg.norm(r, axis=1)
+        G = np.eye(3) / d[:, None, None] + r[:, :, None] * r[:, None, :] / d[:, None, None]**3
+        return np.einsum("q,qab,qb->a", w, G, -f) / (8 * math.pi)
+
+    h = 1e-5
+    grad = np.array([(flow(centre + h * e) - flow(centre - h * e)) / (2 * h)
+                     for e in np.eye(3)]).T  # grad[a, k] = ∂_k u_a
+    half_vorticity = 0.5 * np.array([grad[2, 1] - grad[1, 2], grad[0, 2] - grad[2, 0],
+                                     grad[1, 0] - grad[0, 1]])
+    rows = np.einsum("iqa,qa->i", faxen_rows(X, w, centre, head), f)
+    laplacian = sum((flow(centre + h * 100 * e) - 2 * flow(centre) + flow(centre - h * 100 * e))
+                    / (h * 100)**2 for e in np.eye(3))
+    assert np.allclose(rows[:3], flow(centre) + head.radius**2 / 6 * laplacian, atol=1e-7)
+    assert np.allclose(rows[3:], half_vorticity, atol=1e-8)
+
+
+def test_rkmk_step_is_fourth_order_under_a_pose_dependent_twist():
+    def twist(t, pose):
+        E = quat_to_matrix(pose.q)
+        w = E.T @ np.array([0.3, -0.2, 1.0]) + np.array([0.5 * math.cos(t), 0.2, 0.0])
+        u = E.T @ np.array([0.0, 0.4, 0.1]) + np.array([1.0, 0.0, 0.3 * math.sin(t)])
+        return np.concatenate([u, w])
+
+    def end(n, T=3.0):
+        pose = Pose.identity()
+        for i in range(n):
+            pose = rkmk_step(pose, twist, i * T / n, T / n)
+        return pose.x
+
+    ref = end(2048)
+    errors = [np.linalg.norm(end(n) - ref) for n in (16, 32, 64)]
+    assert errors[0] / errors[1] > 12 and errors[1] / errors[2] > 13, errors
 
 
 @pytest.mark.parametrize("field,value", [("head_radius", 0.0), ("head_radius", -1.0),
@@ -158,7 +210,8 @@ def test_a_rotating_field_is_followed_below_step_out_and_lost_above():
     g = Gait(R=0.5, K=2.0, r=0.0, c=0.0, N=3, a=0.03, chirality=1, head=Head(1.0))
     result = swim(g)
     swimmer = Swimmer(g, result.signals, result.solver.head_centre)
-    step_out = 1.0 / swimmer.resistance(0.0)[5, 5]  # m·B / rotational resistance, m·B = 1
+    # m·B times the force-free rotational mobility (R⁻¹)_{Ωz,Tz}, m·B = 1
+    step_out = float(np.linalg.inv(swimmer.resistance(0.0))[5, 5])
     rates = []
     for frac in (0.95, 1.05):
         w = frac * step_out

@@ -15,10 +15,12 @@ from sensor_msgs.msg import MagneticField
 from std_srvs.srv import SetBool, Trigger
 from support.graph import Graph
 from support.monitor import TopicMonitor
+from test_bag import rosbags_read
 
 from msg_adapters.loads import InputError, field_from_msg, wrench_from_msg
 from msg_adapters.stamps import from_time
 from msg_adapters.state import pose_arrays
+from superhelix_ros.bag.analysis import load, summarize
 from superhelix_ros.model.kinematics import Pose, quat_to_matrix
 from superhelix_ros.model.loads import Load
 from superhelix_ros.model.swimming import SwimmerState
@@ -119,9 +121,10 @@ def test_a_rotating_field_is_followed_below_step_out_and_lost_above(graph):
     swimmer, mon = start(graph, **gait, magnetic_moment=[1e-16, 0.0, 0.0])
     run = swimmer.runtime
     scales, mu = run.prepared.scales, run.config.run.viscosity
-    # step-out: m·B over the rotational resistance about the axis, in rad/s
+    # step-out: m·B times the force-free rotational mobility (R⁻¹)_{Ωz,Tz}, in rad/s
     torque = 1e-16 * B / (mu * scales.length**3 / scales.time)
-    step_out = torque / run.prepared.swimmer.resistance(0.0)[5, 5] / scales.time
+    mobility = np.linalg.inv(run.prepared.swimmer.resistance(0.0))[5, 5]
+    step_out = torque * mobility / scales.time
     assert 1.0 < step_out < 20.0  # a field period of 0.3 to 6 s
     pub = mon.create_publisher(MagneticField, "/swimmer/magnetic_field", STATE_QOS)
     omega = {"rate": 0.95 * step_out}
@@ -149,3 +152,42 @@ def test_a_rotating_field_is_followed_below_step_out_and_lost_above(graph):
     timer.cancel()
     assert rates[0] == pytest.approx(1.0, abs=0.02), rates  # locked to the field
     assert rates[1] < 0.85, rates  # slipping: the helix turns slower than the field
+
+
+def test_applied_inputs_are_recorded_and_the_analysis_says_the_run_was_loaded(graph, tmp_path):
+    path = tmp_path / "loaded.mcap"
+    swimmer, mon = start(graph, bag_path=str(path), wrench_timeout=0.0)
+    run = swimmer.runtime
+    pub = mon.create_publisher(WrenchStamped, "/swimmer/wrench", STATE_QOS)
+    pub.publish(wrench((0.0, 0.0, math.nan)))  # dropped: not applied, not recorded
+    for k in (1, 2, 3):
+        pub.publish(wrench((0.0, 0.0, k * 1e-12)))
+        assert graph.until(lambda k=k: (w := run.inputs.wrench(0.0)) is not None
+                           and w[0][2] == k * 1e-12)
+    time.sleep(0.5)
+    swimmer.close()
+    decoded = rosbags_read(path)
+    assert [m.wrench.force.z for m in decoded["/swimmer/wrench"]] == [1e-12, 2e-12, 3e-12]
+    assert run.inputs.dropped["wrench"] == 1
+    summary = summarize(load(path))
+    assert summary["load_messages"] == {"/swimmer/wrench": 3}
+    assert "loads were applied" in summary["accuracy"]
+
+
+def test_a_load_too_strong_to_step_is_dropped_and_the_swimmer_runs_on(graph):
+    swimmer, mon = start(graph, magnetic_moment=[1.0, 0.0, 0.0])
+    run = swimmer.runtime
+    wrenches = mon.create_publisher(WrenchStamped, "/swimmer/wrench", STATE_QOS)
+    fields = mon.create_publisher(MagneticField, "/swimmer/magnetic_field", STATE_QOS)
+    wrenches.publish(wrench((1e-6, 0.0, 0.0), frame="odom"))  # a µN: 10⁷ times too strong
+    field = MagneticField()
+    field.header.frame_id = "odom"
+    field.magnetic_field.y = 1e-3  # with 1 A m², a torque far beyond any step
+    fields.publish(field)
+    assert graph.until(lambda: run.inputs.dropped["wrench"] == 1
+                       and run.inputs.dropped["magnetic_field"] == 1)
+    assert run.inputs.wrench(0.0) is None and not run.inputs.field.any()
+    after = time.monotonic()
+    assert mon.wait_for("/swimmer/pose", 50, after=after, timeout=10)
+    x = pose_arrays(mon.latest("/swimmer/pose"))[0]
+    assert np.isfinite(x).all() and np.linalg.norm(x) < 1e-3  # still a micro-swimmer

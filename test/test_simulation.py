@@ -347,3 +347,17 @@ def test_a_trail_too_costly_to_publish_is_refused_naming_the_budget():
                                           r"poses per second is out of range: allowed <= 20000"):
         validate(defaults() | {"path_rate": 200.0, "path_length": 100000})
     validate(defaults() | {"path_rate": 10.0, "path_length": 2000})  # within the budget
+
+
+def test_a_load_the_running_gait_cannot_take_is_dropped_at_the_tick_and_the_swimmer_runs_on():
+    runtime = SwimmerRuntime(validate(defaults()))
+    logs = []
+    runtime._log = lambda level, text: logs.append((level, text))
+    # as after a gait change that made a held wrench too strong: it bypassed the message check
+    runtime.inputs.set_wrench(np.array([1e-6, 0.0, 0.0]), np.zeros(3), "lab")
+    runtime.pause(True)
+    frame, _ = runtime.step()
+    assert frame is not None and np.isfinite(frame.x).all()
+    assert runtime.inputs.dropped["load"] == 1 and runtime.inputs.wrench(0.0) is None
+    assert any(level == "error" and "load dropped" in text for level, text in logs)
+    runtime.worker.cancel()

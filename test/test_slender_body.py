@@ -245,7 +245,7 @@ def test_a_singular_leading_block_has_zero_reciprocal_condition_number():
 
 @pytest.mark.parametrize("model", ["sbt", "rft"])
 def test_helix_resistance_is_symmetric_positive_definite(model):
-    R, _ = helix_resistance(3, 30.0, 0.005, model=model)
+    R, _, _ = helix_resistance(3, 30.0, 0.005, model=model)
     asym = np.abs(R - R.T).max() / np.abs(R).max()
     assert asym < 1e-10  # symmetric to round-off (measured ~1e-16)
     assert np.linalg.eigvalsh((R + R.T) / 2).min() > 0

@@ -189,6 +189,10 @@ def beat_period(data: BagData) -> float | None:
     return 2 * math.pi * scales["time_s"] if "time_s" in scales else None
 
 
+#: Message types of the node's load inputs (recorded beside what it publishes).
+LOAD_TYPES = ("geometry_msgs/msg/WrenchStamped", "sensor_msgs/msg/MagneticField")
+
+
 def summarize(data: BagData) -> dict[str, Any]:
     """Duration, counts, mean lab velocity and speed (poses), mean body U and Ω (twists), the
     beats spanned, the units (``units``) and the run's record (JSON-ready; None where the bag
@@ -226,11 +230,21 @@ def summarize(data: BagData) -> dict[str, Any]:
     rec = data.record
     core = None if rec is None else (rec.U_mean if _dimensionless(data) else rec.U_mean_si)
     out["core_mean_velocity"] = core
+    loads = {t: data.counts.get(t, 0) for t, kind in data.types.items()
+             if kind in LOAD_TYPES and data.counts.get(t, 0)}
+    out["load_messages"] = loads
     if core is not None and mean_u is not None and np.linalg.norm(core) > 0:
         gap = float(np.linalg.norm(mean_u - np.array(core)) / np.linalg.norm(core))
         out["lab_vs_core_relative"] = gap
-        out["accuracy"] = (f"<U> lab is {100 * gap:.2g} % from the core's long-time mean (the "
-                           "finite span: the within-beat excursion over the span, ~1/duration)")
+        if loads:
+            applied = ", ".join(f"{t} {n}" for t, n in loads.items())
+            out["accuracy"] = (f"<U> lab is {100 * gap:.2g} % from the core's free long-time "
+                               f"mean, which does not describe this run: loads were applied "
+                               f"({applied} messages)")
+        else:
+            out["accuracy"] = (f"<U> lab is {100 * gap:.2g} % from the core's long-time mean "
+                               "(the finite span: the within-beat excursion over the span, "
+                               "~1/duration)")
     out["run"] = data.record.as_json() if data.record else None
     out["warnings"] = warnings
     return out

@@ -174,11 +174,13 @@ class FilamentSolver(ABC):
         coupling = proj[:, 7:13] + T.T  # head load → force and torque on the fluid about 0
         return H, h0, coupling, T, spin
 
-    def resistance(self, t: float = 0.0) -> np.ndarray:
+    def resistance(self, t: float = 0.0, modes: int | None = None) -> np.ndarray:
         """6×6 resistance matrix of the swimmer (filament and head): (U, Ω) → force and
-        torque (about the origin) on the fluid."""
+        torque (about the origin) on the fluid; with ``modes``, of the Galerkin system
+        truncated to that many modes (for an error estimate)."""
         snap = self.snapshot(t)
-        _, forces, proj = self._rigid_response(snap)
+        force = None if modes is None else self.force_operators(snap, (modes,))[0][0]
+        _, forces, proj = self._rigid_response(snap, force)
         resist = -proj[:, :6]
         head = self._head_response(snap, forces, proj)
         if head is not None:

@@ -79,6 +79,9 @@ class Gait(Superhelix):
                 object.__setattr__(self, name, value)
         if self.head is not None and not isinstance(self.head, Head):
             raise GaitError(f"head = {self.head!r} is not a Head")
+        if self.head is not None and self.head.gap is not None and self.head.gap <= self.a:
+            raise GaitError(f"head_gap = {self.head.gap:g} is out of range: allowed head_gap > "
+                            f"a = {self.a:g} (the gap is measured from the centreline)")
         waves = self.minor_waves
         if waves > MAX_MINOR_WAVES:
             raise GaitError(

@@ -16,13 +16,16 @@ import numpy as np
 
 from .errors import GaitError
 
-__all__ = ["Head", "MAX_HEAD_RADIUS", "MAX_HEAD_ASPECT", "spheroid_coefficients",
+__all__ = ["Head", "MAX_HEAD_RADIUS", "MAX_HEAD_ASPECT", "MAX_HEAD_GAP", "spheroid_coefficients",
            "head_centre", "head_flow_fields", "faxen_rows"]
 
 #: Largest head radius (dimensionless, like every length; the longest preset is L ≈ 200).
 MAX_HEAD_RADIUS = 1000.0
 #: Largest aspect ratio of the spheroidal head.
 MAX_HEAD_ASPECT = 100.0
+#: Largest gap between head and filament (beyond, round-off in the translated head's terms
+#: dominates, and the head no longer interacts).
+MAX_HEAD_GAP = 1000.0
 
 
 @dataclass(frozen=True)
@@ -39,11 +42,13 @@ class Head:
         for name, low, high, allowed in (
                 ("head_radius", 0.0, MAX_HEAD_RADIUS, f"0 < head_radius <= {MAX_HEAD_RADIUS:g}"),
                 ("head_aspect", 1.0, MAX_HEAD_ASPECT, f"1 <= head_aspect <= {MAX_HEAD_ASPECT:g}"),
-                ("head_gap", 0.0, math.inf, "head_gap > 0")):
+                ("head_gap", 0.0, MAX_HEAD_GAP, f"0 < head_gap <= {MAX_HEAD_GAP:g}")):
             field = name.removeprefix("head_")
             value = getattr(self, field)
             if value is None:
                 continue
+            if isinstance(value, bool):
+                raise GaitError(f"{name} = {value!r} is not a number")
             try:
                 value = float(value)
             except (TypeError, ValueError):
@@ -57,6 +62,12 @@ class Head:
     def polar(self) -> float:
         """The polar semi-axis (along z)."""
         return self.aspect * self.radius
+
+    @property
+    def mean_square_radius(self) -> float:
+        """``(2b² + (aspect·b)²)/3``: b² for a sphere; the isotropic part of a spheroid's
+        second moment, used for its source dipole and Faxén Laplacian."""
+        return (2.0 + self.aspect**2) * self.radius**2 / 3.0
 
     def resistance(self) -> np.ndarray:
         """6×6 resistance about the head's centre (force and torque on the fluid for its
@@ -124,25 +135,25 @@ def head_flow_fields(X: np.ndarray, centre: np.ndarray, head: Head) -> np.ndarra
     it exerts on the fluid, shape (Q, 3, 6), μ = 1:
 
     ``u = (1/8π) [G + (b²/6) ∇²G]·F + (1/8π) T × r / r³`` with ``G = I/r + r r/r³``,
-    ``∇²G = 2I/r³ - 6 r r/r⁵`` (the source dipole; only for a sphere, where the Stokeslet,
-    dipole and rotlet are its exact flow). For a spheroid the leading-order Stokeslet and
-    rotlet at its centre (the neglected terms are relatively O((aspect·b/d)²) at distance d).
+    ``∇²G = 2I/r³ - 6 r r/r⁵``: for a sphere its exact flow (Stokeslet, source dipole, rotlet).
+    For a spheroid the same singularities at its centre with b² replaced by
+    :attr:`Head.mean_square_radius` (continuous at aspect 1); its anisotropic second moment is
+    neglected (relatively O((aspect·b/d)²) at distance d).
     """
     r = X - centre
     dist, inv, n = _stokeslet_parts(r)
     nn = n[:, :, None] * n[:, None, :]
     eye = np.eye(3)[None]
     G = (eye + nn) * inv[:, None, None]
-    if head.aspect == 1.0:
-        G += (head.radius**2 / 6.0) * (2.0 * eye - 6.0 * nn) * (inv**3)[:, None, None]
+    G += (head.mean_square_radius / 6.0) * (2.0 * eye - 6.0 * nn) * (inv**3)[:, None, None]
     out = np.empty((X.shape[0], 3, 6))
     out[:, :, :3] = G / (8.0 * math.pi)
-    # T × r / r³: column j is e_j × r / r³
+    # T × r / r³: column j is e_j × r / r³ (e_x × r = (0, -z, y), …)
     rot = np.zeros((X.shape[0], 3, 3))
     x, y, z = (r[:, k] * inv**3 for k in range(3))
-    rot[:, 1, 0], rot[:, 2, 0] = z, -y
-    rot[:, 0, 1], rot[:, 2, 1] = -z, x
-    rot[:, 0, 2], rot[:, 1, 2] = y, -x
+    rot[:, 1, 0], rot[:, 2, 0] = -z, y
+    rot[:, 0, 1], rot[:, 2, 1] = z, -x
+    rot[:, 0, 2], rot[:, 1, 2] = -y, x
     out[:, :, 3:] = rot / (8.0 * math.pi)
     return out
 
@@ -150,7 +161,7 @@ def head_flow_fields(X: np.ndarray, centre: np.ndarray, head: Head) -> np.ndarra
 def faxen_rows(X: np.ndarray, w: np.ndarray, centre: np.ndarray, head: Head) -> np.ndarray:
     """The filament's flow at the head, as the linear map of the force density f (fluid on
     filament, on the nodes X with weights w) to the six numbers of the Faxén laws, shape
-    (6, Q, 3): ``u_F = (1 + (b²/6)∇²) u(x_h)`` and ``ω/2 (x_h)`` where
+    (6, Q, 3): ``u_F = (1 + (b²/6)∇²) u(x_h)`` (b² the mean square radius) and ``ω/2 (x_h)`` where
     ``u(x) = (1/8π) ∫ G(x - X(s))·(-f(s)) ds``. By the reciprocal theorem these rows are the
     transposes of :func:`head_flow_fields` times the weights (the same Green's functions)."""
     fields = head_flow_fields(X, centre, head)  # (Q, 3, 6)

@@ -157,13 +157,14 @@ def rkmk_step(pose: Pose, twist: Callable[[float, Pose], np.ndarray], t: float, 
               ) -> Pose:
     """One fourth-order Runge–Kutta–Munthe-Kaas step of ``dg/dt = g ξ^(t, g)`` when the twist
     depends on the pose too (a load given in the lab frame): the classical RK4 stages in the
-    Lie algebra, each corrected by ``dexp⁻¹_u(k) ≈ k - [u, k]/2 + [u, [u, k]]/12``; four
-    evaluations of ``twist``."""
+    Lie algebra for ``g = g₀ exp(u)``, whose ``u' = dexp⁻¹₋ᵤ(ξ)`` for this right-hand
+    (body-twist) form, each stage corrected by ``k + [u, k]/2 + [u, [u, k]]/12`` (the same
+    bracket sign as :func:`magnus_step`); four evaluations of ``twist``."""
     def stage(u: np.ndarray, tau: float) -> np.ndarray:
         dx, dq = se3_exp(u)
         k = dt * twist(tau, pose.compose(dx, dq))
         b = twist_bracket(u, k)
-        return k - 0.5 * b + twist_bracket(u, b) / 12.0
+        return k + 0.5 * b + twist_bracket(u, b) / 12.0
 
     k1 = dt * twist(t, pose)
     k2 = stage(0.5 * k1, t + 0.5 * dt)

@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import SuperhelixError
 from .kinematics import Pose
-from .loads import Load
+from .loads import MAX_TURN, Load, LoadError
 from .swimming import PERIOD, BodySignals, Swimmer, SwimmerState, SwimResult, signals_of
 
 __all__ = ["LoadedMotion", "loaded_motion", "check_periods", "doubled_signals", "MAX_PERIODS",
@@ -18,9 +18,13 @@ __all__ = ["LoadedMotion", "loaded_motion", "check_periods", "doubled_signals", 
 
 #: Steps per period of the loaded trajectory (and half of them for the error estimate).
 STEPS_PER_PERIOD = 256
-#: Most periods one loaded run may integrate (each costs 3 × STEPS_PER_PERIOD steps, about
-#: 0.1 s).
+#: Most periods one loaded run may integrate (each costs 3 × STEPS_PER_PERIOD steps or more,
+#: about 0.1 s).
 MAX_PERIODS = 1000
+#: Fewest periods (shorter spans say nothing about a mean).
+MIN_PERIODS = 0.01
+#: Most steps one trajectory of a loaded run may take (about 4 minutes).
+MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -53,9 +57,9 @@ class LoadedMotion:
 def check_periods(periods: float) -> float:
     """``periods`` as a float in (0, MAX_PERIODS] (SuperhelixError naming it otherwise)."""
     periods = float(periods)
-    if not (0 < periods <= MAX_PERIODS):
-        raise SuperhelixError(f"periods = {periods:g} is out of range: allowed 0 < periods <= "
-                              f"{MAX_PERIODS}")
+    if not (MIN_PERIODS <= periods <= MAX_PERIODS):
+        raise SuperhelixError(f"periods = {periods:g} is out of range: allowed {MIN_PERIODS:g} "
+                              f"<= periods <= {MAX_PERIODS}")
     return periods
 
 
@@ -90,10 +94,18 @@ def loaded_motion(result: SwimResult, load: Load, periods: float,
     sampled at twice its time samples, and estimate the error (see :class:`LoadedMotion`)."""
     periods = check_periods(periods)
     gait, centre = result.gait, result.solver.head_centre
-    fine = Swimmer(gait, doubled_signals(result), centre)
+    if load.at_head and centre is None:
+        raise LoadError("a load at the head needs a head (head_radius > 0)")
     coarse = Swimmer(gait, result.signals, centre)
+    coarse.check_load(load)
     t_end = periods * PERIOD
-    steps = max(4, round(periods * steps_per_period))
+    steps = max(4, round(periods * steps_per_period), coarse.load_steps(load, t_end))
+    if steps > MAX_STEPS:
+        raise SuperhelixError(
+            f"this load needs {steps} steps over {periods:g} periods (at most {MAX_TURN:g} rad "
+            f"of load-driven turn per step): allowed <= {MAX_STEPS} (fewer periods, a weaker "
+            "load or a slower field)")
+    fine = Swimmer(gait, doubled_signals(result), centre)
     end = _end(fine, load, t_end, steps)
     half = _end(fine, load, t_end, max(2, steps // 2))
     sampled = _end(coarse, load, t_end, steps)

@@ -17,9 +17,19 @@ import numpy as np
 from .errors import SuperhelixError
 from .kinematics import cross
 
-__all__ = ["Load", "LOAD_FRAMES", "LoadError"]
+__all__ = ["Load", "LOAD_FRAMES", "LoadError", "MAX_LOAD_TWIST", "MAX_FIELD_RATE", "MAX_TURN"]
 
 LOAD_FRAMES = ("lab", "body")
+#: Largest twist a load may add (|mobility| × |load|: speed in units of c_m, rotation rate in
+#: rad per time unit): 10 is 20 to 100 times the presets' swimming speeds. A stronger load is
+#: refused: its motion would take more steps than a real-time tick can afford.
+MAX_LOAD_TWIST = 10.0
+#: Largest angular frequency of a rotating field (rad per time unit; step-out of a helical
+#: micro-robot is typically below 0.1).
+MAX_FIELD_RATE = 10.0
+#: Largest load-driven rotation per integration step (rad): the step count follows the load
+#: (a fourth-order step errs by about (0.1)⁵/120 ≈ 1e-7 of a turn per step).
+MAX_TURN = 0.1
 
 
 class LoadError(SuperhelixError):
@@ -59,9 +69,15 @@ class Load:
         if self.frame not in LOAD_FRAMES:
             raise LoadError(f"load frame = {self.frame!r} is not known: allowed "
                             f"{', '.join(LOAD_FRAMES)}")
-        rate = float(self.field_rate)
-        if not math.isfinite(rate):
-            raise LoadError(f"field rate = {rate} is not finite")
+        if not isinstance(self.at_head, bool):
+            raise LoadError(f"at_head = {self.at_head!r} is not true or false")
+        try:
+            rate = float(self.field_rate)
+        except (TypeError, ValueError):
+            raise LoadError(f"field_frequency = {self.field_rate!r} is not a number") from None
+        if not (math.isfinite(rate) and abs(rate) <= MAX_FIELD_RATE):
+            raise LoadError(f"field_frequency = {rate:g} is out of range: allowed "
+                            f"|field_frequency| <= {MAX_FIELD_RATE:g} rad per time unit")
         object.__setattr__(self, "field_rate", rate)
         object.__setattr__(self, "_magnetic", bool(np.any(self.moment) and np.any(self.field)))
 
@@ -77,6 +93,15 @@ class Load:
         torque, or a magnetic torque)."""
         lab = self.frame == "lab" and (np.any(self.force) or np.any(self.torque))
         return bool(lab or (np.any(self.moment) and np.any(self.field)))
+
+    def magnitude(self, head_centre: np.ndarray | None) -> float:
+        """An upper bound of ``|E|`` (force and torque about the body origin) over every
+        orientation and time: ``|F| + |T| + |x_h||F|`` (at the head) ``+ |m||B|``."""
+        force = float(np.linalg.norm(self.force))
+        arm = float(np.linalg.norm(head_centre)) if self.at_head and head_centre is not None \
+            else 0.0
+        magnetic = float(np.linalg.norm(self.moment) * np.linalg.norm(self.field))
+        return force * (1.0 + arm) + float(np.linalg.norm(self.torque)) + magnetic
 
     def field_at(self, t: float) -> np.ndarray:
         """The lab field at time t."""

@@ -16,10 +16,24 @@ from .solvers import make_solver
 __all__ = ["helix_resistance", "gait_resistance"]
 
 
+#: The truncation whose change estimates the error of a resistance matrix (as in certify).
+ESTIMATE_MODES = 0.85
+
+
+def _estimate(solver, t: float, R: np.ndarray) -> float | None:
+    """``max|R_M − R_{0.85M}| / max|R_M|``: the change when the Galerkin system is truncated
+    (None for RFT, which has no modes)."""
+    if solver.model != "sbt" or solver.resolution.modes < 3:
+        return None
+    coarse = solver.resistance(t, modes=max(2, int(ESTIMATE_MODES * solver.resolution.modes)))
+    return float(np.abs(R - coarse).max() / np.abs(R).max())
+
+
 def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, *, model: str = "sbt",
-                     modes: int | None = None) -> tuple[np.ndarray, Resolution]:
+                     modes: int | None = None) -> tuple[np.ndarray, Resolution, float | None]:
     """6×6 resistance matrix of the rigid helix of :class:`RigidHelix` (arc length 2, μ = 1):
-    (U, Ω) → force and torque about the origin exerted on the fluid."""
+    (U, Ω) → force and torque about the origin exerted on the fluid; its resolution and
+    error estimate (the change at 0.85 × the modes)."""
     for name, value, ok, allowed in (
         ("turns", turns, turns > 0, "turns > 0"),
         ("pitch angle", pitch_angle_deg, 0 < pitch_angle_deg < 90, "0 < DEG < 90"),
@@ -30,17 +44,18 @@ def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, *, model:
     curve = RigidHelix(turns, math.radians(pitch_angle_deg), 2.0 * eps)
     resolution = default_resolution(turns, modes=modes)
     solver = make_solver(curve, model=model, resolution=resolution)
-    return solver.resistance(0.0), resolution
+    R = solver.resistance(0.0)
+    return R, resolution, _estimate(solver, 0.0, R)
 
 
 def gait_resistance(gait: Gait, t: float = 0.0, *, model: str = "sbt",
-                    modes: int | None = None) -> tuple[np.ndarray, Resolution]:
+                    modes: int | None = None) -> tuple[np.ndarray, Resolution, float | None]:
     """6×6 resistance matrix of a gait (with its head) frozen at the phase t, body frame
     (μ = 1): the c = 0 frame's ``R_0(t)`` turned by the shape rotation ``Q = R_z(-Kct)``,
-    ``R = diag(Q, Q) R_0 diag(Q, Q)ᵀ``."""
+    ``R = diag(Q, Q) R_0 diag(Q, Q)ᵀ``; its resolution and error estimate."""
     if not math.isfinite(t):
         raise GaitError(f"t = {t} is not finite: allowed a finite phase")
     solver = make_solver(gait, model=model, modes=modes)
     R0 = solver.resistance(t)
     turn = np.kron(np.eye(2), rotation_z(-gait.K * gait.c * t))
-    return turn @ R0 @ turn.T, solver.resolution
+    return turn @ R0 @ turn.T, solver.resolution, _estimate(solver, t, R0)

@@ -24,7 +24,7 @@ from .accuracy import Accuracy
 from .filament import FilamentSolver, Solution
 from .gait import Gait
 from .kinematics import Pose, magnus_step, rkmk_step, rotation_z, screw_mean_velocity
-from .loads import Load
+from .loads import MAX_LOAD_TWIST, MAX_TURN, Load, LoadError
 from .resolution import Resolution
 
 __all__ = [
@@ -232,9 +232,10 @@ class Swimmer:
 
     ``twist(t)`` is ``(R_z(-Kct) U_0(t), R_z(-Kct) Ω_0(t) + Kc ẑ)`` from the interpolated
     samples; :meth:`step` is one Magnus step (two interpolant evaluations, no solve). Under a
-    :class:`~.loads.Load` the twist adds the mobility times the load, ``R(t)⁻¹ E``, from the
-    interpolated resistance samples (a 6×6 solve per evaluation), and a pose-dependent load
-    steps with Runge–Kutta–Munthe-Kaas (four evaluations).
+    :class:`~.loads.Load` the twist adds the mobility times the load, ``R(t)⁻¹ E``, with the
+    mobility interpolated from the inverted resistance samples (a 6×6 product per
+    evaluation), and a pose-dependent load steps with Runge–Kutta–Munthe-Kaas (four
+    evaluations).
     """
 
     def __init__(self, gait: Gait, signals: BodySignals,
@@ -244,10 +245,40 @@ class Swimmer:
         self._kc = gait.K * gait.c
         self.head_centre = head_centre
         self._resist = self._mobility = None
+        #: the largest spectral norm of the mobility at the samples: a load E adds a twist
+        #: of at most about ``drift_bound × |E|`` (inf without resistance samples)
+        self.drift_bound = math.inf
+        #: the same for the rotation rate alone (rows Ω of the mobility): what steps resolve
+        self.turn_bound = math.inf
         if signals.resistance is not None:
             n = len(signals.t)
+            mobility = np.linalg.inv(signals.resistance)
             self._resist = TrigInterpolant(signals.resistance.reshape(n, 36))
-            self._mobility = TrigInterpolant(np.linalg.inv(signals.resistance).reshape(n, 36))
+            self._mobility = TrigInterpolant(mobility.reshape(n, 36))
+            self.drift_bound = float(np.linalg.norm(mobility, 2, axis=(1, 2)).max())
+            self.turn_bound = float(np.linalg.norm(mobility[:, 3:], 2, axis=(1, 2)).max())
+
+    def load_turn_rate(self, load: Load) -> float:
+        """Upper bound of the rotation rate ``load`` adds, ``turn_bound × |E|``, plus the
+        field's angular frequency: what the step size must resolve."""
+        return self.turn_bound * load.magnitude(self.head_centre) + abs(load.field_rate)
+
+    def check_load(self, load: Load) -> None:
+        """LoadError naming the load's twist when it exceeds :data:`~.loads.MAX_LOAD_TWIST`."""
+        twist = self.drift_bound * load.magnitude(self.head_centre)
+        if not twist <= MAX_LOAD_TWIST:
+            allowed = MAX_LOAD_TWIST / self.drift_bound
+            raise LoadError(
+                f"the load |E| = {load.magnitude(self.head_centre):.3g} would drive this "
+                f"swimmer at up to {twist:.3g} (c_m, or rad per time unit): allowed <= "
+                f"{MAX_LOAD_TWIST:g}, a load of at most {allowed:.3g} (model units, mu = 1)")
+
+    def load_steps(self, load: Load | None, span: float) -> int:
+        """Steps a span of model time needs under ``load`` for at most
+        :data:`~.loads.MAX_TURN` rad of load-driven rotation per step (0 without a load)."""
+        if load is None or not load.active:
+            return 0
+        return math.ceil(span * self.load_turn_rate(load) / MAX_TURN)
 
     def twist(self, t: float, load: Load | None = None, rotation: np.ndarray | None = None
               ) -> np.ndarray:

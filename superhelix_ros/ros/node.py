@@ -35,6 +35,7 @@ from msg_adapters.state import Trail
 from ..bag.errors import BagError
 from ..bag.schema import type_name_of
 from ..bag.writer import check_new_bag
+from ..model.loads import LoadError
 from ..runtime.config import SwimmerConfig, preset_fields, validate
 from ..runtime.parameters import PARAMETERS, PRESET_KEYS, TYPE_NAMES, ConfigError
 from ..runtime.recording import BagSession
@@ -108,9 +109,15 @@ class SwimmerNode(Node):
         #: messages published per topic name
         self.published: Counter[str] = Counter()
         self._closed = False
+        #: ticks that raised (logged; the loop goes on)
+        self.tick_errors = 0
+        #: the load inputs (recorded too, as they are applied)
+        self.inputs = {
+            "wrench": self.create_subscription(WrenchStamped, "~/wrench", self._on_wrench,
+                                               STATE_QOS),
+            "magnetic_field": self.create_subscription(MagneticField, "~/magnetic_field",
+                                                       self._on_field, STATE_QOS)}
         self._record(config.run.bag_path)
-        self.create_subscription(WrenchStamped, "~/wrench", self._on_wrench, STATE_QOS)
-        self.create_subscription(MagneticField, "~/magnetic_field", self._on_field, STATE_QOS)
         self.create_service(SetBool, "~/pause", self._on_pause, qos_profile=SERVICE_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=SERVICE_QOS)
         self.create_service(Trigger, "~/step", self._on_step, qos_profile=SERVICE_QOS)
@@ -188,20 +195,30 @@ class SwimmerNode(Node):
         run = self.runtime.config.run
         try:
             force, torque, frame = wrench_from_msg(msg, run.world_frame, run.body_frame)
-        except InputError as err:
+            self.runtime.check_wrench(force, torque, frame)
+        except (InputError, LoadError) as err:
             self._dropped("wrench", err)
             return
         self.runtime.inputs.set_wrench(force, torque, frame)
+        self._record_input("wrench", msg)
 
     def _on_field(self, msg: MagneticField) -> None:
         try:
             field = field_from_msg(msg, self.runtime.config.run.world_frame)
-        except InputError as err:
+            self.runtime.check_field(field)
+        except (InputError, LoadError) as err:
             self._dropped("magnetic_field", err)
             return
         self.runtime.inputs.set_field(field)
+        self._record_input("magnetic_field", msg)
 
-    def _dropped(self, topic: str, err: InputError) -> None:
+    def _record_input(self, key: str, msg: Any) -> None:
+        """An applied input goes into the bag beside what the node publishes."""
+        if self.bags.recording is not None:  # no serialisation when nothing records
+            self.bags.write(self.inputs[key].topic_name, serialize_message(msg),
+                            time.time_ns())
+
+    def _dropped(self, topic: str, err: Exception) -> None:
         count = self.runtime.inputs.drop(topic)
         self.get_logger().warning(f"~/{topic} message dropped ({count} so far): {err}",
                                   throttle_duration_sec=5.0)
@@ -222,11 +239,20 @@ class SwimmerNode(Node):
             if wait > 0:
                 time.sleep(min(wait, 0.05))
                 continue
-            with self.runtime.lock:
-                if not self._closed:
-                    frame = self.runtime.tick()
-                    if frame is not None:
-                        self._publish(frame)
+            try:
+                with self.runtime.lock:
+                    if not self._closed:
+                        frame = self.runtime.tick()
+                        if frame is not None:
+                            self._publish(frame)
+            except Exception as err:  # noqa: BLE001 - the real-time loop must outlive a tick
+                if self._closed:
+                    return
+                self.tick_errors += 1
+                self.get_logger().error(f"tick failed ({self.tick_errors} so far), the "
+                                        f"swimmer runs on: {type(err).__name__}: {err}",
+                                        throttle_duration_sec=5.0)
+                time.sleep(0.01)
 
     def _publish(self, frame: Frame) -> None:
         run = self.runtime.config.run
@@ -271,6 +297,8 @@ class SwimmerNode(Node):
     def _record(self, path: str) -> None:
         topics = [(p.topic_name, type_name_of(p.msg_type), profile_dict(p.qos_profile))
                   for p in self.topic_publishers.values()]
+        topics += [(s.topic_name, type_name_of(s.msg_type), profile_dict(STATE_QOS))
+                   for s in self.inputs.values()]
         with self.runtime.lock:  # a consistent record; the file is opened outside the lock
             metadata = self._metadata()
         self.bags.switch(path, topics, metadata)

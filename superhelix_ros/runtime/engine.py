@@ -147,7 +147,8 @@ class Simulation:
     """One swimmer in real time: SI time ``t``, lab pose, fixed sub-steps, pause, reset, swap.
 
     :meth:`advance` moves the state by ``dt`` seconds in ``ceil(dt / h)`` equal Magnus steps
-    (Runge–Kutta–Munthe-Kaas under a pose-dependent :attr:`load`),
+    (Runge–Kutta–Munthe-Kaas under a pose-dependent :attr:`load`, with more steps when the
+    load turns the body by more than ``MAX_TURN`` per step),
     ``h = period / steps_per_period``; every call lands exactly on ``t + dt``. The period
     screw is resolved to ~1e-7 relative with 8 steps per period and positions within a period
     to ~1e-6 (the body twist has only a few harmonics), hence that default.
@@ -171,7 +172,8 @@ class Simulation:
         scales = prep.scales
         h_max = PERIOD / self.steps_per_period
         dt_model = float(scales.to_model_time(dt))
-        n = max(1, math.ceil(dt_model / h_max - 1e-9))
+        n = max(1, math.ceil(dt_model / h_max - 1e-9),
+                prep.swimmer.load_steps(self.load, dt_model))
         h = dt_model / n
         state = SwimmerState(float(scales.to_model_time(self.t)),
                              Pose(self.x / scales.length, self.q))
@@ -183,8 +185,12 @@ class Simulation:
         self.steps += n
 
     def span(self, steps: int) -> float:
-        """Simulation seconds that ``steps`` Magnus steps of the largest size cover."""
-        return steps * self.prepared.period_si / self.steps_per_period
+        """Simulation seconds that ``steps`` steps cover (of the largest size, smaller under a
+        load that needs them)."""
+        prep = self.prepared
+        span = steps * prep.period_si / self.steps_per_period
+        need = prep.swimmer.load_steps(self.load, float(prep.scales.to_model_time(span)))
+        return span if need <= steps else span * steps / need
 
     def reset(self) -> None:
         """Back to t = 0 at the lab origin, axes aligned (the gait is kept)."""

@@ -27,8 +27,10 @@ class LoadInputs:
         self._lock = threading.Lock()
         self._wrench: tuple[np.ndarray, np.ndarray, str, float] | None = None
         self._field = np.zeros(3)
+        self._cache: tuple[tuple, Load | None] | None = None
         #: inputs dropped as malformed, by topic
-        self.dropped: dict[str, int] = {"wrench": 0, "magnetic_field": 0}
+        #: ('load': loads the running gait could not take, inputs cleared)
+        self.dropped: dict[str, int] = {"wrench": 0, "magnetic_field": 0, "load": 0}
 
     def set_wrench(self, force: np.ndarray, torque: np.ndarray, frame: str) -> None:
         """A new wrench on the swimmer in N and N·m, ``frame`` 'lab' or 'body' (at the body
@@ -47,6 +49,21 @@ class LoadInputs:
         with self._lock:
             self.dropped[topic] = self.dropped.get(topic, 0) + 1
             return self.dropped[topic]
+
+    def refuse(self) -> None:
+        """Forget the wrench and the field (a load that could not be applied), and count it."""
+        with self._lock:
+            self._wrench, self._field = None, np.zeros(3)
+            self.dropped["load"] += 1
+
+    def candidate(self, run: RunSettings, scales: Scales, wrench=None, field=None
+                  ) -> Load | None:
+        """The load if this wrench (SI force, torque, frame) or field (T) replaced the one in
+        force (for checking a message before it is applied)."""
+        current = self.wrench(run.wrench_timeout)
+        return self._build(current if wrench is None else wrench,
+                           self.field if field is None else np.asarray(field, float), run,
+                           scales)
 
     def wrench(self, timeout: float) -> tuple[np.ndarray, np.ndarray, str] | None:
         """The wrench in force (None if none or older than ``timeout`` s; 0: no timeout)."""
@@ -68,6 +85,16 @@ class LoadInputs:
         scale so that ``m × B`` (B in T) is a dimensionless torque."""
         wrench = self.wrench(run.wrench_timeout)
         field = self.field
+        key = (None if wrench is None else (*wrench[0], *wrench[1], wrench[2]), *field,
+               run.magnetic_moment, run.viscosity, scales)
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]  # unchanged inputs: the same load (built once)
+        load = self._build(wrench, field, run, scales)
+        self._cache = (key, load)
+        return load
+
+    @staticmethod
+    def _build(wrench, field: np.ndarray, run: RunSettings, scales: Scales) -> Load | None:
         moment = np.array(run.magnetic_moment)
         if wrench is None and not (np.any(field) and np.any(moment)):
             return None

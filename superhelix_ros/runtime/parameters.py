@@ -94,8 +94,10 @@ class ParamSpec:
             items = list(value)
         except TypeError:
             items = None
-        if (isinstance(value, str) or items is None or len(items) != 3
-                or not all(isinstance(v, float) for v in items)):
+        if isinstance(value, str) or items is None or len(items) != 3:
+            raise ConfigError(f"{self.name} = {value!r} must be three floats: allowed "
+                              f"{self.allowed}")
+        if not all(isinstance(v, float) for v in items):
             raise ConfigError(f"{self.name} = {value!r} must be three floats (write 1.0, not "
                               f"1): allowed {self.allowed}")
         if not all(math.isfinite(v) and self.low <= v <= self.high for v in items):

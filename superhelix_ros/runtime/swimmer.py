@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.loads import LoadError
 from .config import SwimmerConfig
 from .diagnostics import DiagnosticsWindow, status
 from .engine import Flagellum, PreparedGait, Simulation, prepare
@@ -183,9 +184,9 @@ class SwimmerRuntime:
             self._take_change()
             previous, now, skipped = self.clock.advance()
             need = self.clock.sim_time() - self.sim.t
-            most = self.sim.span(MAX_STEPS_PER_TICK)
             self._update_load()
-            self.sim.advance(min(need, most))
+            most = self.sim.span(MAX_STEPS_PER_TICK)
+            self._advance(min(need, most))
             if need > most:  # the schedule goes on from here: real time, not the lost span
                 self.behind += need - most
                 self.clock.anchor(self.clock.rate, self.clock.dt, self.sim.t)
@@ -194,8 +195,52 @@ class SwimmerRuntime:
             return frame
 
     def _update_load(self) -> None:
-        """The load of the inputs in force now, in the running gait's scales."""
-        self.sim.load = self.inputs.load(self.config.run, self.prepared.scales)
+        """The load of the inputs in force now, in the running gait's scales; one that this
+        gait cannot take (:meth:`~..model.swimming.Swimmer.check_load`, e.g. after a gait
+        change) is dropped with the inputs behind it, and said."""
+        load = self.inputs.load(self.config.run, self.prepared.scales)
+        if load is not None:
+            try:
+                self.prepared.swimmer.check_load(load)
+            except LoadError as err:
+                self._refuse(f"load dropped: {err}")
+                load = None
+        self.sim.load = load
+
+    def _advance(self, dt: float) -> None:
+        """``sim.advance``; a load that breaks the step (an overflow) is dropped, never the
+        running swimmer (the state is kept as it was)."""
+        try:
+            self.sim.advance(dt)
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as err:
+            if self.sim.load is None:
+                raise
+            self._refuse(f"load dropped: the step failed under it ({type(err).__name__}: "
+                         f"{err})")
+            self.sim.load = None
+            self.sim.advance(dt)
+
+    def _refuse(self, text: str) -> None:
+        self.inputs.refuse()
+        self._log("error", text)
+
+    def check_wrench(self, force: np.ndarray, torque: np.ndarray, frame: str) -> None:
+        """LoadError when this wrench (SI), with the field in force, is beyond what the
+        running gait can take (see :meth:`_update_load`)."""
+        with self.lock:
+            self._check(self.inputs.candidate(self.config.run, self.prepared.scales,
+                                              wrench=(force, torque, frame)))
+
+    def check_field(self, field: np.ndarray) -> None:
+        """LoadError when this field (T), with the wrench in force, is beyond what the
+        running gait can take."""
+        with self.lock:
+            self._check(self.inputs.candidate(self.config.run, self.prepared.scales,
+                                              field=field))
+
+    def _check(self, load) -> None:
+        if load is not None:
+            self.prepared.swimmer.check_load(load)
 
     def _frame(self, previous: int, now: int, everything: bool = False,
                reset: bool = False) -> Frame:
@@ -226,7 +271,7 @@ class SwimmerRuntime:
             self._take_change()
             dt = self.config.run.tick_dt
             self._update_load()
-            self.sim.advance(dt)
+            self._advance(dt)
             return self._frame(0, 0, everything=True), (f"stepped {dt:.6g} s to t = "
                                                         f"{self.sim.t:.6f} s")
 
@@ -286,5 +331,6 @@ class SwimmerRuntime:
                 "magnetic_field_T": self.inputs.field.tolist(),
                 "wrench_dropped": self.inputs.dropped["wrench"],
                 "magnetic_field_dropped": self.inputs.dropped["magnetic_field"],
+                "loads_refused": self.inputs.dropped["load"],
             }
             return level, message, values

@@ -15,6 +15,8 @@ grids (a quick check; the solver resolution is the default either way).
   period screw's axis tilts away from z, which the formula does not describe;
 * ``head``: Ũ and η against the head radius for c = 0, 0.4 and 1, Culicoides and Tenebrio,
   both chiralities (docs/model.md §8.1): without a head c does nothing, with one it does;
+* ``higdon``: a regular helix (r = 0) rotated behind a spherical head, Higdon's efficiency
+  against the pitch angle and against the flagellar length over the head radius;
 * ``stepout``: a rigid helix with a head steered by a rotating field, its mean speed against
   the field frequency, with Adler's law (docs/model.md §8.3).
 """
@@ -49,7 +51,8 @@ from .store import ResultStore
 
 __all__ = ["FIGURES", "make_figures"]
 
-FIGURES = ("species", "kinematics", "rr_maps", "sbt_vs_rft", "asymptotics", "head", "stepout")
+FIGURES = ("species", "kinematics", "rr_maps", "sbt_vs_rft", "asymptotics", "head", "higdon",
+           "stepout")
 CHIRALITIES = tuple(c.label for c in Chirality)
 
 
@@ -87,12 +90,19 @@ TEXTS = {
          "cancels the rotation per period (below 1°), the screw axis swings off the body axis "
          "and Ũ, the long-time mean along it, falls while the body-frame mean stays near 0.48 "
          "(column Ub_z of head.csv; docs/model.md §4.3).")),
+    "higdon": (
+        "Helical waves with a spherical head (compare Higdon, J. Fluid Mech. 94, 1979)",
+        ("Efficiency 6πbŨ²/⟨P⟩ (the power to tow the head at the mean speed over the power) of "
+         "a regular helix turned behind a sphere of radius b, N helical wavelengths, filament "
+         "radius a = 0.02, helix radius 1. Left: against the pitch angle at b = 1.5; right: "
+         "against the length L/b at 45°. Higdon found the best wave near 45° and the best "
+         "length near ten head radii.")),
     "stepout": (
         "Magnetic steering: a rigid helix with a head in a rotating field",
         ("Dots: mean axial speed of the simulated helix (moment across its axis) against the "
-         "field's angular frequency, both in units of the step-out frequency m·B/R_ΩzΩz from "
-         "the resistance matrix. Line: Adler's law, the field followed up to step-out, then "
-         "the rotation slips, ω − √(ω² − ω_so²) (docs/model.md §8.3).")),
+         "field's angular frequency, both in units of the step-out frequency m·B (R⁻¹)_ΩzTz "
+         "(force-free, from the resistance matrix). Line: Adler's law, the field followed up "
+         "to step-out, then the rotation slips, ω − √(ω² − ω_so²) (docs/model.md §8.3).")),
 }
 
 
@@ -378,12 +388,55 @@ def _head(ctx: _Context) -> Path:
     return ctx.finish(fig, "head", bottom=0.07)
 
 
+def _regular_helix(pitch_deg: float, N: float, head_radius: float) -> Gait:
+    """A regular helix of radius 1 and the given pitch angle, turned by c = 1, with a head."""
+    return Gait(R=1.0, K=math.tan(math.radians(pitch_deg)), r=0.0, c=1.0, N=N, a=0.02,
+                chirality=1, head=Head(head_radius))
+
+
+def _higdon(ctx: _Context) -> Path:
+    waves = (1.0, 2.0, 3.0)
+    pitches = np.arange(20.0, 71.0, 10.0 if ctx.reduced else 5.0)
+    radii = np.geomspace(0.5, 8.0, 5 if ctx.reduced else 13)
+    rows: list[dict[str, Any]] = []
+    cases = [("pitch", N, p, 1.5) for N in waves for p in pitches] + \
+            [("length", N, 45.0, b) for N in waves for b in radii]
+    for k, (scan, N, pitch, b) in enumerate(cases):
+        result = swim(_regular_helix(pitch, N, b), tol=ctx.tol)
+        rows.append({"scan": scan, "N": N, "pitch_deg": pitch, "head_radius": b,
+                     "L_over_b": result.L / b, "U_tilde": result.U_tilde,
+                     "efficiency": 6 * math.pi * b * result.U_tilde**2 / result.power_mean,
+                     "error_estimate": result.accuracy.estimate,
+                     "converged": result.accuracy.converged})
+        if ctx.progress is not None:
+            ctx.progress("higdon", k + 1, len(cases))
+    _write_csv(ctx.out / "higdon.csv", rows)
+    ctx.unconverged["higdon"] = sum(not r["converged"] for r in rows)
+    plt = pyplot("figures")
+    fig, (ax_p, ax_l) = plt.subplots(1, 2, figsize=(12, 4.8))
+    for N in waves:
+        pts = [r for r in rows if r["scan"] == "pitch" and r["N"] == N]
+        ax_p.plot([r["pitch_deg"] for r in pts], [100 * r["efficiency"] for r in pts], "o-",
+                  ms=3, label=f"N = {N:g}")
+        pts = [r for r in rows if r["scan"] == "length" and r["N"] == N]
+        ax_l.plot([r["L_over_b"] for r in pts], [100 * r["efficiency"] for r in pts], "o-",
+                  ms=3, label=f"N = {N:g}")
+    ax_p.axvline(45.0, color="0.7", lw=0.8, ls="--")
+    ax_l.axvline(10.0, color="0.7", lw=0.8, ls="--")
+    ax_p.set(xlabel="pitch angle (degrees)", ylabel="efficiency 6πbŨ²/⟨P⟩ (%)")
+    ax_l.set(xlabel="flagellar length / head radius", xscale="log",
+             ylabel="efficiency 6πbŨ²/⟨P⟩ (%)")
+    for ax in (ax_p, ax_l):
+        ax.legend(frameon=False)
+    return ctx.finish(fig, "higdon", bottom=0.09)
+
+
 def _stepout(ctx: _Context) -> Path:
     gait = Gait(R=0.5, K=2.0, r=0.0, c=0.0, N=3.0, a=0.03, chirality=1, head=Head(1.0))
     result = swim(gait, tol=ctx.tol)
     swimmer = Swimmer(gait, result.signals, result.solver.head_centre)
     resist = swimmer.resistance(0.0)
-    step_out = 1.0 / resist[5, 5]  # m·B = 1
+    step_out = float(np.linalg.inv(resist)[5, 5])  # m·B (= 1) × (R⁻¹)_{Ωz,Tz}, force-free
     lock_speed = float(np.linalg.solve(resist, [0, 0, 0, 0, 0, 1.0])[2]
                        / np.linalg.solve(resist, [0, 0, 0, 0, 0, 1.0])[5])  # U_z per Ω_z
     fracs = np.linspace(0.2, 3.0, 8 if ctx.reduced else 29)
@@ -429,7 +482,7 @@ def _stepout(ctx: _Context) -> Path:
 
 _MAKERS = {"species": _species, "kinematics": _kinematics, "rr_maps": _rr_maps,
            "sbt_vs_rft": _sbt_vs_rft, "asymptotics": _asymptotics, "head": _head,
-           "stepout": _stepout}
+           "higdon": _higdon, "stepout": _stepout}
 
 
 def make_figures(out: str | os.PathLike, reduced: bool = False, only: list[str] | None = None,

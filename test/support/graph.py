@@ -20,15 +20,26 @@ class Graph:
         self.context = rclpy.Context()
         rclpy.init(args=args, context=self.context)
         self._spinning: list[tuple[Node, SingleThreadedExecutor, threading.Thread]] = []
+        self._closing = threading.Event()
 
     def spin(self, node: Node) -> Node:
         """Spin ``node`` on a thread of its own until :meth:`close`."""
         executor = SingleThreadedExecutor(context=self.context)
         executor.add_node(node)
-        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread = threading.Thread(target=self._spin, args=(executor,), daemon=True)
         thread.start()
         self._spinning.append((node, executor, thread))
         return node
+
+    def _spin(self, executor: SingleThreadedExecutor) -> None:
+        """``executor.spin()``; a task that touches a handle the teardown has destroyed
+        (rclpy's InvalidHandle from a guard condition) ends the thread quietly once
+        :meth:`close` has begun, and is raised before."""
+        try:
+            executor.spin()
+        except Exception:
+            if not self._closing.is_set():
+                raise
 
     def call(self, client: Any, request: Any, timeout: float = 10.0) -> Any:
         """Call a service from the test thread (call_async, then poll the future)."""
@@ -58,6 +69,7 @@ class Graph:
 
     def close(self) -> None:
         """Stop every executor, destroy every node, shut the context down."""
+        self._closing.set()
         for node, executor, thread in self._spinning:
             if hasattr(node, "close"):
                 node.close()
