@@ -8,7 +8,10 @@ import math
 
 import numpy as np
 
-__all__ = ["InputError", "wrench_from_msg", "field_from_msg"]
+__all__ = ["InputError", "wrench_from_msg", "field_from_msg", "MAX_FIELD_T"]
+
+#: Largest field a message may carry (T): the strongest laboratory magnets are about 45 T.
+MAX_FIELD_T = 100.0
 
 
 class InputError(ValueError):
@@ -41,4 +44,9 @@ def field_from_msg(msg, world_frame: str) -> np.ndarray:
     if msg.header.frame_id != world_frame:
         raise InputError(f"magnetic field frame_id {msg.header.frame_id!r} is not known: "
                          f"allowed {world_frame!r}")
-    return _finite("magnetic field", msg.magnetic_field)
+    field = _finite("magnetic field", msg.magnetic_field)
+    strength = math.hypot(*field)
+    if strength > MAX_FIELD_T:
+        raise InputError(f"magnetic field |B| = {strength:.3g} T is out of range: allowed |B| "
+                         f"<= {MAX_FIELD_T:g} T")
+    return field

@@ -349,8 +349,9 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     else:
         _print_resistance(f"{title}, model {args.model}, modes {res.modes}", R, wall,
                           "RFT: no modes to estimate" if estimate is None else
-                          f"error estimate {estimate:.1e} (the largest change of an entry, "
-                          f"relative to the largest entry, at {int(0.85 * res.modes)} modes)")
+                          f"error estimate {estimate:.1e} (the largest change of an entry at "
+                          f"{int(0.85 * res.modes)} modes, relative to the largest entry of its "
+                          "3x3 block)")
     if not physical:
         limit = definiteness_limit(eps) if args.model == "sbt" else None
         hint = (f" ({res.modes} modes, definiteness limit {limit} at eps = {eps:g}: "
@@ -442,6 +443,10 @@ def cmd_repair(args: argparse.Namespace) -> int:
     if found.expected is not None:
         lost.append(f"the file's summary lists {found.expected} messages: "
                     f"{max(0, found.expected - kept)} lost")
+    else:
+        lost.append("no summary survives, so how many messages were lost cannot be known"
+                    + ("" if not found.unchunked else
+                       f" ({found.unchunked} bytes are in no intact chunk)"))
     print(f"repaired {args.bag} -> {target}: {kept} messages kept ({passes}; "
           f"{len(found.metadata)} metadata records)" + (f"; {'; '.join(lost)}" if lost else ""))
     return 0
@@ -500,6 +505,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if store.skipped:
         print(f"superhelix: warning: skipped {store.skipped} torn or malformed lines of "
               f"{args.out}", file=sys.stderr)
+    if store.duplicates:
+        print(f"superhelix: warning: {store.duplicates} rows of {args.out} repeated a point: "
+              "kept a result over a failure, then the tighter tolerance, then the later",
+              file=sys.stderr)
     if args.retry_failed:
         store.forget_failed()
     bar = ProgressBar(len(points))

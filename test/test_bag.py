@@ -470,3 +470,20 @@ def test_a_deleted_chunk_is_reported_lost_and_a_directory_is_repaired_beside_it(
     assert target == tmp_path / "nd.repaired.mcap" and sorted(os.listdir(folder)) == ["a.mcap"]
     with pytest.raises(BagError, match="--in-place takes an MCAP file, not the bag directory"):
         repair(folder, in_place=True)
+
+
+def test_repair_without_a_summary_says_the_loss_is_unknown_and_how_much_is_unreadable(
+        tmp_path, capsys):
+    from mcap.reader import make_reader
+
+    data = straight_run(tmp_path / "run.mcap", n=400, flush_interval=0.0).read_bytes()
+    chunks = sorted(c.chunk_start_offset for c in
+                    make_reader(io.BytesIO(data)).get_summary().chunk_indexes)
+    middle = chunks[len(chunks) // 2]
+    zeroed = data[:middle] + bytes(200) + data[middle + 200:chunks[-1] + 10]  # no summary
+    path = tmp_path / "zeroed.mcap"
+    path.write_bytes(zeroed)
+    assert cli.main(["bag", "repair", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "how many messages were lost cannot be known" in out
+    assert "bytes are in no intact chunk" in out

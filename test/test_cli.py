@@ -123,7 +123,9 @@ def test_command_line_gait_overrides_the_preset_without_correction():
           "--field-frequency", "1e308"], "allowed |field_frequency| <= 10"),
         (["simulate", "--species", "lygaeus", "--head-radius", "1", "--head-gap", "0.01"],
          "head_gap = 0.01 is out of range: allowed head_gap > a"),
-        (["resistance", "--species", "lygaeus", "--t", "nan"], "t = nan is not finite"),
+        (["resistance", "--species", "lygaeus", "--t", "nan"], "t = nan is out of range"),
+        (["resistance", "--species", "lygaeus", "--t", "1e308"],
+         "allowed a finite phase, |t| <= 1e+06"),
     ],
 )
 def test_bad_input_exits_2_with_one_clear_line_and_no_traceback(args, words):

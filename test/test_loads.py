@@ -229,6 +229,12 @@ def test_a_rotating_field_is_followed_below_step_out_and_lost_above():
     assert rates[1] < 0.9
 
 
+def test_a_huge_field_with_no_moment_is_no_load_and_its_size_never_nan():
+    load = Load(force=[1.0, 0.0, 0.0], field=[1e308, 1e308, 1e308])
+    assert load.magnitude(None) == 1.0 and load.pose_dependent  # a lab force, no torque
+    assert Load(moment=[1e-200, 0, 0], field=[1e200, 0, 0]).magnitude(None) == pytest.approx(1.0)
+
+
 def test_loads_that_are_not_three_finite_numbers_are_refused():
     for bad in ([1.0, 2.0], [1.0, math.nan, 0.0], "x"):
         with pytest.raises(LoadError, match="force"):

@@ -191,3 +191,24 @@ def test_a_load_too_strong_to_step_is_dropped_and_the_swimmer_runs_on(graph):
     assert mon.wait_for("/swimmer/pose", 50, after=after, timeout=10)
     x = pose_arrays(mon.latest("/swimmer/pose"))[0]
     assert np.isfinite(x).all() and np.linalg.norm(x) < 1e-3  # still a micro-swimmer
+
+
+def test_a_huge_field_is_refused_in_tesla_and_a_moment_that_would_overload_is_refused(graph):
+    msg = MagneticField()
+    msg.header.frame_id = "odom"
+    msg.magnetic_field.x = 1e200
+    with pytest.raises(InputError, match=r"\|B\| = 1e\+200 T is out of range: allowed \|B\| "
+                                         r"<= 100 T"):
+        field_from_msg(msg, "odom")
+    swimmer, mon = start(graph)
+    run = swimmer.runtime
+    fields = mon.create_publisher(MagneticField, "/swimmer/magnetic_field", STATE_QOS)
+    msg.magnetic_field.x = 1e-3
+    fields.publish(msg)  # held; harmless while the moment is zero
+    assert graph.until(lambda: run.inputs.field[0] == 1e-3)
+    result = swimmer.set_parameters([Parameter("magnetic_moment", value=[1.0, 0.0, 0.0])])[0]
+    assert not result.successful
+    assert "make the wrench and field in force too strong" in result.reason
+    assert "|B| <= " in result.reason and list(run.config.run.magnetic_moment) == [0.0] * 3
+    ok = swimmer.set_parameters([Parameter("magnetic_moment", value=[1e-16, 0.0, 0.0])])[0]
+    assert ok.successful and run.inputs.field[0] == 1e-3

@@ -359,5 +359,24 @@ def test_a_load_the_running_gait_cannot_take_is_dropped_at_the_tick_and_the_swim
     frame, _ = runtime.step()
     assert frame is not None and np.isfinite(frame.x).all()
     assert runtime.inputs.dropped["load"] == 1 and runtime.inputs.wrench(0.0) is None
-    assert any(level == "error" and "load dropped" in text for level, text in logs)
+    assert any(level == "error" and text.startswith("the wrench dropped")
+               and "allowed |F| <= " in text and " N or |T| <= " in text for level, text in logs)
     runtime.worker.cancel()
+
+
+def test_only_the_input_that_makes_a_load_too_strong_is_dropped():
+    runtime = SwimmerRuntime(validate(defaults() | {"magnetic_moment": (1e-16, 0.0, 0.0)}))
+    runtime._log = lambda level, text: None
+    runtime.inputs.set_field(np.array([0.0, 1e-3, 0.0]))  # a mild magnetic torque
+    runtime.inputs.set_wrench(np.array([1e-6, 0.0, 0.0]), np.zeros(3), "lab")  # far too strong
+    runtime.pause(True)
+    runtime.step()
+    assert runtime.inputs.wrench(0.0) is None and runtime.inputs.field[1] == 1e-3
+    assert runtime.sim.load is not None and runtime.sim.load.active  # the field still acts
+    runtime.worker.cancel()
+
+
+def test_world_and_body_frames_must_be_two_different_names():
+    for world, body in (("odom", "odom"), ("", "base_link"), ("odom", "")):
+        with pytest.raises(ConfigError, match="allowed two different, non-empty frame names"):
+            validate(defaults() | {"world_frame": world, "body_frame": body})

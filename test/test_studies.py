@@ -253,3 +253,22 @@ def test_a_results_line_of_undecodable_bytes_is_skipped_not_a_traceback(tmp_path
         f.write(b"\xff\xfe,garbage\n")
     store = ResultStore(path)
     assert store.skipped == 1 and set(store.rows) == {r["key"] for r in first}
+
+
+def test_repeated_rows_of_a_point_keep_the_tighter_result_whatever_their_order(tmp_path):
+    points = expand([parse_axis("R=1.5")], {"K": 0.2, "r": 0.3, "N": 2.0, "a": 0.3},
+                    models=("rft",))
+    loose = run_sweep(points, ResultStore(tmp_path / "loose.csv"), "serial", tol=1e-2)[0]
+    tight = run_sweep(points, ResultStore(tmp_path / "tight.csv"), "serial", tol=1e-6)[0]
+    failed = dict(tight, status="error", error="worker failed", tolerance=1e-8)
+    # files concatenated in either order: the tight certified row wins, not the last line
+    for name, rows in (("a.csv", (tight, loose, failed)), ("b.csv", (failed, loose, tight))):
+        path = tmp_path / name
+        store = ResultStore(path)
+        for row in rows:
+            store.append(row)
+        again = ResultStore(path)
+        assert again.duplicates == 2
+        assert again.rows[tight["key"]]["tolerance"] == 1e-6
+        assert again.rows[tight["key"]]["status"] == "ok"
+        assert len(read_rows(path)[0]) == 1  # the file holds the one kept row

@@ -55,6 +55,8 @@ class Recovered:
     orphans: int = 0
     expected: int | None = None
     complete: bool = True
+    #: bytes of the file in no intact chunk, after a byte resynchronisation (None: not run)
+    unchunked: int | None = None
     _kept: Counter = field(default_factory=Counter, repr=False)
     _pass: Counter = field(default_factory=Counter, repr=False)
     _source: str = field(default="", repr=False)
@@ -140,13 +142,17 @@ def _resync(path: Path, out: Recovered) -> None:
         if size < 9:
             return
         data = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        covered = 0
         try:
             pos = data.find(bytes([_CHUNK_OPCODE]), len(MAGIC))
             while 0 <= pos < size - 9:
                 end = _chunk_at(data, pos, size, out)
+                if end:
+                    covered += end - pos
                 pos = data.find(bytes([_CHUNK_OPCODE]), end if end else pos + 1)
         finally:
             data.close()
+        out.unchunked = max(0, size - len(MAGIC) - covered)
 
 
 def _chunk_at(data: mmap.mmap, pos: int, size: int, out: Recovered) -> int | None:

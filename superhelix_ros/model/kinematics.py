@@ -51,7 +51,7 @@ class Pose:
     def compose(self, dx: np.ndarray, dq: np.ndarray) -> Pose:
         """``g · (dq, dx)``: a body-frame increment applied on the right."""
         q = quat_multiply(self.q, dq)
-        return Pose(self.x + quat_to_matrix(self.q) @ dx, q / np.linalg.norm(q))
+        return Pose(self.x + quat_to_matrix(self.q) @ dx, q / math.sqrt(float(q @ q)))
 
 
 def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -98,7 +98,8 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
 
 def quat_from_rotvec(w: np.ndarray) -> np.ndarray:
     """``exp`` of a rotation vector as a unit quaternion."""
-    theta = float(np.linalg.norm(w))
+    w = np.asarray(w, float)
+    theta = math.sqrt(float(w @ w))
     half = theta / 2
     scale = 0.5 - theta**2 / 48 if theta < 1e-6 else math.sin(half) / theta
     return np.array([math.cos(half), *(scale * np.asarray(w))])
@@ -121,7 +122,7 @@ def se3_exp(twist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Exact SE(3) exponential of a body twist ``(u, w)``: returns ``(dx, dq)`` with
     ``dx = V u``, ``V = I + (1 - cos θ)/θ² W + (θ - sin θ)/θ³ W²`` and ``dq = exp(w)``."""
     u, w = np.asarray(twist[:3], float), np.asarray(twist[3:], float)
-    theta = float(np.linalg.norm(w))
+    theta = math.sqrt(float(w @ w))
     if theta < 1e-5:
         b = 0.5 - theta**2 / 24
         c = 1 / 6 - theta**2 / 120

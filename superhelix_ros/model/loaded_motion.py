@@ -23,8 +23,8 @@ STEPS_PER_PERIOD = 256
 MAX_PERIODS = 1000
 #: Fewest periods (shorter spans say nothing about a mean).
 MIN_PERIODS = 0.01
-#: Most steps one trajectory of a loaded run may take (about 4 minutes).
-MAX_STEPS = 1_000_000
+#: Most steps one trajectory of a loaded run may take (about 40 s; a run integrates 2.5).
+MAX_STEPS = 200_000
 
 
 @dataclass(frozen=True)

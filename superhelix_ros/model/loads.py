@@ -79,29 +79,35 @@ class Load:
             raise LoadError(f"field_frequency = {rate:g} is out of range: allowed "
                             f"|field_frequency| <= {MAX_FIELD_RATE:g} rad per time unit")
         object.__setattr__(self, "field_rate", rate)
-        object.__setattr__(self, "_magnetic", bool(np.any(self.moment) and np.any(self.field)))
+        # what every step asks, computed once (a load is immutable)
+        norms = {name: math.hypot(*getattr(self, name))  # no overflow for huge values
+                 for name in ("force", "torque", "moment", "field")}
+        magnetic = norms["moment"] > 0 and norms["field"] > 0
+        wrench = norms["force"] > 0 or norms["torque"] > 0
+        object.__setattr__(self, "_norms", norms)
+        object.__setattr__(self, "_magnetic", magnetic)
+        object.__setattr__(self, "_active", wrench or magnetic)
+        object.__setattr__(self, "_pose_dependent",
+                           (self.frame == "lab" and wrench) or magnetic)
 
     @property
     def active(self) -> bool:
         """False when every load is zero (the swimmer is free)."""
-        return bool(np.any(self.force) or np.any(self.torque)
-                    or (np.any(self.moment) and np.any(self.field)))
+        return self._active
 
     @property
     def pose_dependent(self) -> bool:
         """True when the body-frame load depends on the orientation (lab-frame force or
         torque, or a magnetic torque)."""
-        lab = self.frame == "lab" and (np.any(self.force) or np.any(self.torque))
-        return bool(lab or (np.any(self.moment) and np.any(self.field)))
+        return self._pose_dependent
 
     def magnitude(self, head_centre: np.ndarray | None) -> float:
         """An upper bound of ``|E|`` (force and torque about the body origin) over every
         orientation and time: ``|F| + |T| + |x_h||F|`` (at the head) ``+ |m||B|``."""
-        force = float(np.linalg.norm(self.force))
-        arm = float(np.linalg.norm(head_centre)) if self.at_head and head_centre is not None \
-            else 0.0
-        magnetic = float(np.linalg.norm(self.moment) * np.linalg.norm(self.field))
-        return force * (1.0 + arm) + float(np.linalg.norm(self.torque)) + magnetic
+        n = self._norms
+        arm = math.hypot(*head_centre) if self.at_head and head_centre is not None else 0.0
+        magnetic = n["moment"] * n["field"] if self._magnetic else 0.0  # never 0 × inf
+        return n["force"] * (1.0 + arm) + n["torque"] + magnetic
 
     def field_at(self, t: float) -> np.ndarray:
         """The lab field at time t."""

@@ -20,13 +20,25 @@ __all__ = ["helix_resistance", "gait_resistance"]
 ESTIMATE_MODES = 0.85
 
 
+#: Largest phase a frozen gait may be asked at (beyond, a float keeps too few digits of it).
+MAX_PHASE = 1e6
+
+
 def _estimate(solver, t: float, R: np.ndarray) -> float | None:
-    """``max|R_M − R_{0.85M}| / max|R_M|``: the change when the Galerkin system is truncated
-    (None for RFT, which has no modes)."""
+    """The change when the Galerkin system is truncated to 0.85 M modes, block by block
+    (force–translation, force–rotation, torque–translation, torque–rotation), each relative
+    to its block's largest entry, the largest of the four (None for RFT, which has no modes).
+    """
     if solver.model != "sbt" or solver.resolution.modes < 3:
         return None
     coarse = solver.resistance(t, modes=max(2, int(ESTIMATE_MODES * solver.resolution.modes)))
-    return float(np.abs(R - coarse).max() / np.abs(R).max())
+    changes = []
+    for rows in (slice(0, 3), slice(3, 6)):
+        for cols in (slice(0, 3), slice(3, 6)):
+            scale = np.abs(R[rows, cols]).max()
+            if scale > 0:
+                changes.append(np.abs(R[rows, cols] - coarse[rows, cols]).max() / scale)
+    return float(max(changes))
 
 
 def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, *, model: str = "sbt",
@@ -53,8 +65,9 @@ def gait_resistance(gait: Gait, t: float = 0.0, *, model: str = "sbt",
     """6×6 resistance matrix of a gait (with its head) frozen at the phase t, body frame
     (μ = 1): the c = 0 frame's ``R_0(t)`` turned by the shape rotation ``Q = R_z(-Kct)``,
     ``R = diag(Q, Q) R_0 diag(Q, Q)ᵀ``; its resolution and error estimate."""
-    if not math.isfinite(t):
-        raise GaitError(f"t = {t} is not finite: allowed a finite phase")
+    if not (math.isfinite(t) and abs(t) <= MAX_PHASE):
+        raise GaitError(f"t = {t:g} is out of range: allowed a finite phase, |t| <= "
+                        f"{MAX_PHASE:g}")
     solver = make_solver(gait, model=model, modes=modes)
     R0 = solver.resistance(t)
     turn = np.kron(np.eye(2), rotation_z(-gait.K * gait.c * t))

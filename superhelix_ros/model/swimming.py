@@ -245,6 +245,7 @@ class Swimmer:
         self._kc = gait.K * gait.c
         self.head_centre = head_centre
         self._resist = self._mobility = None
+        self._with_mobility = self._no_mobility
         #: the largest spectral norm of the mobility at the samples: a load E adds a twist
         #: of at most about ``drift_bound × |E|`` (inf without resistance samples)
         self.drift_bound = math.inf
@@ -255,6 +256,9 @@ class Swimmer:
             mobility = np.linalg.inv(signals.resistance)
             self._resist = TrigInterpolant(signals.resistance.reshape(n, 36))
             self._mobility = TrigInterpolant(mobility.reshape(n, 36))
+            twist = np.concatenate([signals.U, signals.Omega], axis=1)
+            self._with_mobility = TrigInterpolant(
+                np.concatenate([twist, mobility.reshape(n, 36)], axis=1))
             self.drift_bound = float(np.linalg.norm(mobility, 2, axis=(1, 2)).max())
             self.turn_bound = float(np.linalg.norm(mobility[:, 3:], 2, axis=(1, 2)).max())
 
@@ -284,13 +288,20 @@ class Swimmer:
               ) -> np.ndarray:
         """Body twist (U, Ω) of the gait at time t; under ``load`` with the body frame's lab
         orientation ``rotation`` (identity if None), plus the mobility times the load."""
-        xi = self._twist0(t)
         if load is not None and load.active:
-            xi = xi + self._drift0(t, load, np.eye(3) if rotation is None else rotation)
+            both = self._with_mobility(t)  # one evaluation for the twist and the mobility
+            xi = both[:6] + self._drift0(t, load, np.eye(3) if rotation is None else rotation,
+                                         both[6:].reshape(6, 6))
+        else:
+            xi = self._twist0(t)
         if self._kc == 0.0:
             return xi
         rot = rotation_z(-self._kc * t)
         return np.concatenate([rot @ xi[:3], rot @ xi[3:] + np.array([0.0, 0.0, self._kc])])
+
+    @staticmethod
+    def _no_mobility(t: float) -> np.ndarray:
+        raise ValueError("these signals carry no resistance samples")
 
     def resistance(self, t: float) -> np.ndarray:
         """The swimmer's 6×6 resistance at t in the c = 0 frame (interpolated samples)."""
@@ -305,13 +316,14 @@ class Swimmer:
             raise ValueError("these signals carry no resistance samples")
         return self._mobility(t).reshape(6, 6)
 
-    def _drift0(self, t: float, load: Load, rotation: np.ndarray) -> np.ndarray:
+    def _drift0(self, t: float, load: Load, rotation: np.ndarray, mobility: np.ndarray
+                ) -> np.ndarray:
         """``R_0(t)⁻¹ E_0``: the load's twist in the c = 0 frame (E rotated into it)."""
         wrench = load.body_wrench(t, rotation, self.head_centre)
         if self._kc != 0.0:
             back = rotation_z(self._kc * t)  # body → c = 0 frame
             wrench = np.concatenate([back @ wrench[:3], back @ wrench[3:]])
-        return self.mobility(t) @ wrench
+        return mobility @ wrench
 
     def shape_rotation(self, t: float) -> np.ndarray:
         """``R_z(-Kct)``: the body-frame shape at t is the c = 0 shape rotated by this."""

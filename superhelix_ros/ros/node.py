@@ -164,6 +164,7 @@ class SwimmerNode(Node):
             return SetParametersResult(successful=False, reason=reason)
         try:
             candidate = validate(self._values(params))
+            self.runtime.check_run(candidate)
             path = candidate.run.bag_path
             if path and path != self.runtime.config.run.bag_path:
                 check_new_bag(path)
@@ -219,7 +220,7 @@ class SwimmerNode(Node):
                             time.time_ns())
 
     def _dropped(self, topic: str, err: Exception) -> None:
-        count = self.runtime.inputs.drop(topic)
+        count = self.runtime.inputs.count(topic)
         self.get_logger().warning(f"~/{topic} message dropped ({count} so far): {err}",
                                   throttle_duration_sec=5.0)
 

@@ -160,6 +160,9 @@ def validate(values: Mapping[str, Any]) -> SwimmerConfig:
     except SuperhelixError as err:
         raise ConfigError(str(err)) from None
     run = RunSettings(**{name: vals[name] for name in RunSettings.__dataclass_fields__})
+    if not run.world_frame or not run.body_frame or run.world_frame == run.body_frame:
+        raise ConfigError(f"world_frame = {run.world_frame!r} and body_frame = "
+                          f"{run.body_frame!r}: allowed two different, non-empty frame names")
     trail = run.path_rate * run.path_length
     if trail > MAX_TRAIL_RATE:
         raise ConfigError(f"path_rate x path_length = {run.path_rate:g} x {run.path_length} = "

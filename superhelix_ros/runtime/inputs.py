@@ -44,17 +44,27 @@ class LoadInputs:
         with self._lock:
             self._field = np.array(field, float)
 
-    def drop(self, topic: str) -> int:
+    def count(self, topic: str) -> int:
         """Count a malformed input on ``topic``; returns the count."""
         with self._lock:
             self.dropped[topic] = self.dropped.get(topic, 0) + 1
             return self.dropped[topic]
 
-    def refuse(self) -> None:
-        """Forget the wrench and the field (a load that could not be applied), and count it."""
+    def drop(self, wrench: bool, field: bool) -> None:
+        """Forget the wrench and/or the field (a load that could not be applied), and count
+        it in ``dropped['load']``."""
         with self._lock:
-            self._wrench, self._field = None, np.zeros(3)
+            if wrench:
+                self._wrench = None
+            if field:
+                self._field = np.zeros(3)
             self.dropped["load"] += 1
+
+    def parts(self, run: RunSettings, scales: Scales) -> tuple[Load | None, Load | None]:
+        """The loads of the wrench alone and of the field alone (None where absent)."""
+        wrench = self.wrench(run.wrench_timeout)
+        return (None if wrench is None else self._build(wrench, np.zeros(3), run, scales),
+                self._build(None, self.field, run, scales))
 
     def candidate(self, run: RunSettings, scales: Scales, wrench=None, field=None
                   ) -> Load | None:
@@ -101,6 +111,7 @@ class LoadInputs:
         mu = run.viscosity
         force, torque, frame = wrench if wrench is not None else (np.zeros(3), np.zeros(3),
                                                                    "lab")
-        return Load(force=scales.to_model_force(force, mu),
-                    torque=scales.to_model_torque(torque, mu), frame=frame,
-                    moment=scales.to_model_torque(moment, mu), field=field)
+        with np.errstate(over="ignore"):  # a huge input is refused as not finite, no warning
+            return Load(force=scales.to_model_force(force, mu),
+                        torque=scales.to_model_torque(torque, mu), frame=frame,
+                        moment=scales.to_model_torque(moment, mu), field=field)

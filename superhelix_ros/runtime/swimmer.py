@@ -9,6 +9,7 @@ frame holds the lock while it does, so a frame is never interleaved with a reset
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -16,12 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.loads import LoadError
+from ..model.loads import MAX_LOAD_TWIST, LoadError
 from .config import SwimmerConfig
 from .diagnostics import DiagnosticsWindow, status
 from .engine import Flagellum, PreparedGait, Simulation, prepare
 from .gait_worker import GaitChange, GaitWorker
 from .inputs import LoadInputs
+from .parameters import ConfigError
 from .ticks import TickClock
 
 __all__ = ["Frame", "SwimmerRuntime"]
@@ -195,17 +197,43 @@ class SwimmerRuntime:
             return frame
 
     def _update_load(self) -> None:
-        """The load of the inputs in force now, in the running gait's scales; one that this
-        gait cannot take (:meth:`~..model.swimming.Swimmer.check_load`, e.g. after a gait
-        change) is dropped with the inputs behind it, and said."""
-        load = self.inputs.load(self.config.run, self.prepared.scales)
-        if load is not None:
-            try:
-                self.prepared.swimmer.check_load(load)
-            except LoadError as err:
-                self._refuse(f"load dropped: {err}")
-                load = None
+        """The load of the inputs in force now, in the running gait's scales. One that this
+        gait cannot take (:meth:`~..model.swimming.Swimmer.check_load`; after a gait change)
+        loses the input that makes it too strong (the wrench when either alone is fine, both
+        when neither is), and says so."""
+        run, scales = self.config.run, self.prepared.scales
+        load = self.inputs.load(run, scales)
+        if load is not None and not self._fits(load):
+            wrench, field = self.inputs.parts(run, scales)
+            drop_field = field is not None and not self._fits(field)
+            drop_wrench = not drop_field or (wrench is not None and not self._fits(wrench))
+            self.inputs.drop(drop_wrench, drop_field)
+            what = " and ".join(name for name, drop in (("the wrench", drop_wrench),
+                                                        ("the magnetic field", drop_field))
+                                if drop)
+            self._log("error", f"{what} dropped: with {self.prepared.config.describe()} the load "
+                               f"would exceed its limit ({self._limits()})")
+            load = self.inputs.load(run, scales)
         self.sim.load = load
+
+    def _fits(self, load) -> bool:
+        try:
+            self.prepared.swimmer.check_load(load)
+        except LoadError:
+            return False
+        return True
+
+    def _limits(self) -> str:
+        """The running gait's load limits in SI: a force alone, a torque alone, and the
+        field alone with the moment in force."""
+        swimmer, scales, run = self.prepared.swimmer, self.prepared.scales, self.config.run
+        share = MAX_LOAD_TWIST / swimmer.drift_bound  # |E| allowed, model units
+        force = share * run.viscosity * scales.velocity * scales.length
+        torque = share * run.viscosity * scales.velocity * scales.length**2
+        moment = math.hypot(*run.magnetic_moment)
+        field = f", |B| <= {torque / moment:.3g} T with |m| = {moment:.3g} A m^2" \
+            if moment > 0 else ""
+        return f"allowed |F| <= {force:.3g} N or |T| <= {torque:.3g} N m{field}"
 
     def _advance(self, dt: float) -> None:
         """``sim.advance``; a load that breaks the step (an overflow) is dropped, never the
@@ -215,32 +243,50 @@ class SwimmerRuntime:
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as err:
             if self.sim.load is None:
                 raise
-            self._refuse(f"load dropped: the step failed under it ({type(err).__name__}: "
-                         f"{err})")
+            self.inputs.drop(True, True)
+            self._log("error", f"the wrench and the magnetic field dropped: the step failed "
+                               f"under their load ({type(err).__name__}: {err})")
             self.sim.load = None
             self.sim.advance(dt)
 
-    def _refuse(self, text: str) -> None:
-        self.inputs.refuse()
-        self._log("error", text)
-
     def check_wrench(self, force: np.ndarray, torque: np.ndarray, frame: str) -> None:
-        """LoadError when this wrench (SI), with the field in force, is beyond what the
+        """LoadError, in SI, when this wrench with the field in force is beyond what the
         running gait can take (see :meth:`_update_load`)."""
         with self.lock:
-            self._check(self.inputs.candidate(self.config.run, self.prepared.scales,
-                                              wrench=(force, torque, frame)))
+            load = self.inputs.candidate(self.config.run, self.prepared.scales,
+                                         wrench=(force, torque, frame))
+            if load is not None and not self._fits(load):
+                raise LoadError(f"wrench |F| = {math.hypot(*force):.3g} N, |T| = "
+                                f"{math.hypot(*torque):.3g} N m is too strong for "
+                                f"{self.prepared.config.describe()}, with the field in force: "
+                                f"{self._limits()}")
 
     def check_field(self, field: np.ndarray) -> None:
-        """LoadError when this field (T), with the wrench in force, is beyond what the
+        """LoadError, in SI, when this field with the wrench in force is beyond what the
         running gait can take."""
         with self.lock:
-            self._check(self.inputs.candidate(self.config.run, self.prepared.scales,
-                                              field=field))
+            load = self.inputs.candidate(self.config.run, self.prepared.scales, field=field)
+            if load is not None and not self._fits(load):
+                gait = self.prepared.config.describe()
+                raise LoadError(f"magnetic field |B| = {math.hypot(*field):.3g} T is too "
+                                f"strong for {gait} with magnetic_moment "
+                                f"{list(self.config.run.magnetic_moment)} A m^2 and the wrench "
+                                f"in force: {self._limits()}")
 
-    def _check(self, load) -> None:
-        if load is not None:
-            self.prepared.swimmer.check_load(load)
+    def check_run(self, config: SwimmerConfig) -> None:
+        """ConfigError when ``config``'s run settings (magnetic_moment, viscosity) would make
+        the inputs in force too strong for the running gait (the change is refused)."""
+        with self.lock:
+            load = self.inputs.load(config.run, self.prepared.scales)
+            if load is not None and not self._fits(load):
+                old, self.config = self.config, config
+                try:
+                    limits = self._limits()
+                finally:
+                    self.config = old
+                raise ConfigError(f"magnetic_moment = {list(config.run.magnetic_moment)} A "
+                                  f"m^2 and viscosity = {config.run.viscosity:g} Pa s make the "
+                                  f"wrench and field in force too strong: {limits}")
 
     def _frame(self, previous: int, now: int, everything: bool = False,
                reset: bool = False) -> Frame:

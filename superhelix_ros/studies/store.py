@@ -87,14 +87,34 @@ def read_rows(path: str | os.PathLike) -> tuple[list[dict[str, Any]], int]:
     return rows, skipped
 
 
+def better_row(earlier: Mapping[str, Any], later: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Of two rows with one key: a result over a failure, then the one asked for the tighter
+    tolerance (a rerun at a tighter ``--tol`` appends it, certified or not), then the
+    certified over the unconverged, then the later."""
+    def rank(row: Mapping[str, Any]) -> tuple[bool, float, bool]:
+        tol = row.get("tolerance")
+        return (row.get("status") != "error", -tol if isinstance(tol, float) else -math.inf,
+                row.get("status") == "ok")
+
+    return earlier if rank(earlier) > rank(later) else later
+
+
 class ResultStore:
     """Append-only results file; ``done`` holds the keys already in it."""
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
         rows, self.skipped = read_rows(self.path)
-        self.rows: dict[str, dict[str, Any]] = {r["key"]: r for r in rows}
-        if self.skipped or not self.path.exists():
+        self.rows: dict[str, dict[str, Any]] = {}
+        #: rows dropped because a better row has the same key (see :func:`better_row`)
+        self.duplicates = 0
+        for row in rows:
+            kept = self.rows.get(row["key"])
+            if kept is not None:
+                self.duplicates += 1
+                row = better_row(kept, row)
+            self.rows[row["key"]] = row
+        if self.skipped or self.duplicates or not self.path.exists():
             self._rewrite(self.rows.values())
 
     @property
