@@ -35,7 +35,13 @@ from .model import (
 )
 from .model.accuracy import TOLERANCE, check_tolerance
 from .model.head import MAX_HEAD_ASPECT, MAX_HEAD_RADIUS, Head
-from .model.loaded_motion import MAX_PERIODS, LoadedMotion, check_periods, loaded_motion
+from .model.loaded_motion import (
+    MAX_PERIODS,
+    MIN_PERIODS,
+    LoadedMotion,
+    check_periods,
+    loaded_motion,
+)
 from .model.loads import LOAD_FRAMES, MAX_FIELD_RATE, Load
 from .model.record import strict_json
 from .model.resistance import gait_resistance
@@ -87,7 +93,7 @@ def _add_gait_arguments(p: argparse.ArgumentParser) -> None:
                    help="prolate head: polar/equatorial semi-axis, 1 <= A <= "
                         f"{MAX_HEAD_ASPECT:g} (default 1, a sphere)")
     p.add_argument("--head-gap", type=float, metavar="G",
-                   help="head to filament's lowest point (default 2a)")
+                   help="head to filament's lowest point, a < G <= 1000 (default 2a)")
 
 
 def _load_from_args(args: argparse.Namespace, gait: Gait) -> Load | None:
@@ -613,7 +619,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="the field rotates about lab z at angular frequency W, rad per time "
                             f"unit, |W| <= {MAX_FIELD_RATE:g} (default 0)")
     loads.add_argument("--periods", type=float, metavar="P",
-                       help=f"periods to run under the load (default 10, at most {MAX_PERIODS})")
+                       help=f"periods to run under the load, {MIN_PERIODS:g} to {MAX_PERIODS} "
+                            "(default 10)")
     sim.add_argument("--modes", type=int, help="Legendre modes, fixed (default: adaptive)")
     sim.add_argument("--panels", type=int, help="quadrature panels, fixed (default: adaptive)")
     sim.add_argument("--time-samples", type=int, metavar="N",

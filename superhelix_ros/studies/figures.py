@@ -341,13 +341,14 @@ def _screw_angle(screw) -> float:
 
 
 def _head(ctx: _Context) -> Path:
-    radii = np.geomspace(0.1, 30.0, 4 if ctx.reduced else 8)
+    radii = np.geomspace(0.1, 30.0, 3 if ctx.reduced else 8)
+    speeds = (0.0, 1.0) if ctx.reduced else HEAD_SPEEDS
     rows: list[dict[str, Any]] = []
-    total = len(HEAD_SPECIES) * len(CHIRALITIES) * len(HEAD_SPEEDS) * (len(radii) + 1)
+    total = len(HEAD_SPECIES) * len(CHIRALITIES) * len(speeds) * (len(radii) + 1)
     for name in HEAD_SPECIES:
         for chi in CHIRALITIES:
             base = preset(name, chi)
-            for c in HEAD_SPEEDS:
+            for c in speeds:
                 for b in (0.0, *radii):
                     gait = base.replace(c=c, head=Head(float(b)) if b else None)
                     result = swim(gait, tol=ctx.tol)
@@ -374,7 +375,7 @@ def _head(ctx: _Context) -> Path:
                 mine = [r for r in rows if r["species"] == name and r["chirality"] == chi]
                 bare = next(r for r in mine if r["head_radius"] == 0.0)
                 ax.axhline(scale * bare[key], color="0.6", ls=":", lw=1)
-                for c in HEAD_SPEEDS:
+                for c in speeds:
                     pts = [r for r in mine if r["c"] == c and r["head_radius"] > 0]
                     ax.plot([r["head_radius"] for r in pts], [scale * r[key] for r in pts],
                             style, color=colours[c], marker="o", ms=3,
