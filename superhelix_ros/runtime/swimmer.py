@@ -223,6 +223,16 @@ class SwimmerRuntime:
             return False
         return True
 
+    def _surely_fits(self, force: float, torque: float, field: float) -> bool:
+        """A quick check from the sizes in SI (N, N m, T): the load's |E| (at the body origin,
+        as the node applies it) within half the running gait's limit; False sends the
+        message through the full check."""
+        run, scales = self.config.run, self.prepared.scales
+        unit = run.viscosity * scales.velocity * scales.length  # N per model force unit
+        size = (force / unit + (torque + math.hypot(*run.magnetic_moment) * field)
+                / (unit * scales.length))
+        return size * self.prepared.swimmer.drift_bound <= 0.5 * MAX_LOAD_TWIST
+
     def _limits(self) -> str:
         """The running gait's load limits in SI: a force alone, a torque alone, and the
         field alone with the moment in force."""
@@ -253,6 +263,9 @@ class SwimmerRuntime:
         """LoadError, in SI, when this wrench with the field in force is beyond what the
         running gait can take (see :meth:`_update_load`)."""
         with self.lock:
+            if self._surely_fits(math.hypot(*force), math.hypot(*torque),
+                                 math.hypot(*self.inputs.field)):
+                return
             load = self.inputs.candidate(self.config.run, self.prepared.scales,
                                          wrench=(force, torque, frame))
             if load is not None and not self._fits(load):
@@ -265,6 +278,11 @@ class SwimmerRuntime:
         """LoadError, in SI, when this field with the wrench in force is beyond what the
         running gait can take."""
         with self.lock:
+            wrench = self.inputs.wrench(self.config.run.wrench_timeout)
+            force, torque = (0.0, 0.0) if wrench is None else (math.hypot(*wrench[0]),
+                                                               math.hypot(*wrench[1]))
+            if self._surely_fits(force, torque, math.hypot(*field)):
+                return
             load = self.inputs.candidate(self.config.run, self.prepared.scales, field=field)
             if load is not None and not self._fits(load):
                 gait = self.prepared.config.describe()
