@@ -180,12 +180,20 @@ class FilamentSolver(ABC):
         truncated to that many modes (for an error estimate)."""
         snap = self.snapshot(t)
         force = None if modes is None else self.force_operators(snap, (modes,))[0][0]
-        _, forces, proj = self._rigid_response(snap, force)
+        return self._balance(snap, force)[2]
+
+    def _balance(self, snap: Snapshot, force):
+        """The rigid response, the swimmer's resistance R and the free right-hand side b of
+        ``R ξ = b + E`` (the head eliminated), and the head's elimination (None without)."""
+        modes, forces, proj = self._rigid_response(snap, force)
         resist = -proj[:, :6]
+        rhs = proj[:, 6].copy()
         head = self._head_response(snap, forces, proj)
         if head is not None:
-            resist = resist + head[2] @ head[0]
-        return resist
+            H, h0, coupling, _, _ = head
+            resist = resist + coupling @ H
+            rhs -= coupling @ h0
+        return modes, forces, resist, rhs, head
 
     def solve(self, t: float, load: np.ndarray | None = None) -> Solution:
         """Swimming at time t: U, Ω balancing the filament and head with the external
@@ -204,31 +212,25 @@ class FilamentSolver(ABC):
 
     def _solve(self, snap: Snapshot, force, rcond: float, load: np.ndarray | None
                ) -> Solution:
-        modes, forces, proj = self._rigid_response(snap, force)
-        resist = -proj[:, :6]
-        rhs = proj[:, 6].copy()
-        head = self._head_response(snap, forces, proj)
-        if head is not None:
-            H, h0, coupling, T, spin = head
-            resist = resist + coupling @ H
-            rhs -= coupling @ h0
+        modes, forces, resist, rhs, head = self._balance(snap, force)
         if load is not None:
             rhs += np.asarray(load, float)
         xi = np.linalg.solve(resist, rhs)
         f = forces[:, :, 6] + forces[:, :, :6] @ xi
         v = snap.Xdot + modes @ xi
-        power = -float(np.einsum("q,qa,qa->", snap.w, v, f))
         head_load = np.zeros(6)
+        head_power = head_scale = 0.0
         if head is not None:
+            H, h0, _, T, spin = head
             head_load = H @ xi + h0
             f = f - forces[:, :, 7:13] @ head_load
-            power = -float(np.einsum("q,qa,qa->", snap.w, v, f)) \
-                + float(head_load @ (T @ xi + spin))
+            head_velocity = T @ xi + spin
+            head_power = float(head_load @ head_velocity)
+            head_scale = float(np.abs(head_load) @ np.abs(head_velocity))
+        power = -float(np.einsum("q,qa,qa->", snap.w, v, f)) + head_power
         eig = np.linalg.eigvalsh(0.5 * (resist + resist.T))
         scale = float(np.einsum("q,q->", snap.w, np.linalg.norm(v, axis=1)
-                                * np.linalg.norm(f, axis=1)))
-        if head is not None:
-            scale += float(np.abs(head_load) @ np.abs(T @ xi + spin))
+                                * np.linalg.norm(f, axis=1))) + head_scale
         dissipative = bool(eig[0] > 1e-12 * eig[-1] and power >= -1e-9 * scale)
         return Solution(snap.t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L,
                         power, rcond, dissipative, resist, head_load)

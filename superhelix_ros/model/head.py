@@ -125,11 +125,6 @@ def head_centre(head: Head, lowest: float, filament_radius: float) -> np.ndarray
     return np.array([0.0, 0.0, lowest - head.gap_for(filament_radius) - head.polar])
 
 
-def _stokeslet_parts(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    dist = np.linalg.norm(r, axis=-1)
-    return dist, 1.0 / dist, r / dist[..., None]
-
-
 def head_flow_fields(X: np.ndarray, centre: np.ndarray, head: Head) -> np.ndarray:
     """Flow of the head at the points X (Q, 3) per unit force (columns 0–2) and torque (3–5)
     it exerts on the fluid, shape (Q, 3, 6), μ = 1:
@@ -141,20 +136,17 @@ def head_flow_fields(X: np.ndarray, centre: np.ndarray, head: Head) -> np.ndarra
     neglected (relatively O((aspect·b/d)²) at distance d).
     """
     r = X - centre
-    dist, inv, n = _stokeslet_parts(r)
+    inv = 1.0 / np.linalg.norm(r, axis=-1)
+    n = r * inv[:, None]
     nn = n[:, :, None] * n[:, None, :]
     eye = np.eye(3)[None]
     G = (eye + nn) * inv[:, None, None]
     G += (head.mean_square_radius / 6.0) * (2.0 * eye - 6.0 * nn) * (inv**3)[:, None, None]
     out = np.empty((X.shape[0], 3, 6))
     out[:, :, :3] = G / (8.0 * math.pi)
-    # T × r / r³: column j is e_j × r / r³ (e_x × r = (0, -z, y), …)
-    rot = np.zeros((X.shape[0], 3, 3))
-    x, y, z = (r[:, k] * inv**3 for k in range(3))
-    rot[:, 1, 0], rot[:, 2, 0] = -z, y
-    rot[:, 0, 1], rot[:, 2, 1] = z, -x
-    rot[:, 0, 2], rot[:, 1, 2] = -y, x
-    out[:, :, 3:] = rot / (8.0 * math.pi)
+    # T × r / r³: column j is e_j × r / r³
+    rot = np.cross(np.eye(3)[None, :, :], r[:, None, :]).transpose(0, 2, 1)
+    out[:, :, 3:] = rot * (inv**3 / (8.0 * math.pi))[:, None, None]
     return out
 
 

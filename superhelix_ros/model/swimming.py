@@ -244,7 +244,7 @@ class Swimmer:
         self._twist0 = signals.twist
         self._kc = gait.K * gait.c
         self.head_centre = head_centre
-        self._resist = self._mobility = None
+        self._resist = None
         self._with_mobility = self._no_mobility
         #: the largest spectral norm of the mobility at the samples: a load E adds a twist
         #: of at most about ``drift_bound × |E|`` (inf without resistance samples)
@@ -255,7 +255,6 @@ class Swimmer:
             n = len(signals.t)
             mobility = np.linalg.inv(signals.resistance)
             self._resist = TrigInterpolant(signals.resistance.reshape(n, 36))
-            self._mobility = TrigInterpolant(mobility.reshape(n, 36))
             twist = np.concatenate([signals.U, signals.Omega], axis=1)
             self._with_mobility = TrigInterpolant(
                 np.concatenate([twist, mobility.reshape(n, 36)], axis=1))
@@ -308,13 +307,6 @@ class Swimmer:
         if self._resist is None:
             raise ValueError("these signals carry no resistance samples")
         return self._resist(t).reshape(6, 6)
-
-    def mobility(self, t: float) -> np.ndarray:
-        """The swimmer's 6×6 mobility ``R⁻¹`` at t in the c = 0 frame, interpolated from the
-        inverses of the resistance samples (smooth like them; no solve per evaluation)."""
-        if self._mobility is None:
-            raise ValueError("these signals carry no resistance samples")
-        return self._mobility(t).reshape(6, 6)
 
     def _drift0(self, t: float, load: Load, rotation: np.ndarray, mobility: np.ndarray
                 ) -> np.ndarray:

@@ -54,14 +54,22 @@ class Scales:
         """Dimensionless force per length (μ = 1) → N/m: ``μ c_m f`` (viscosity μ in Pa·s)."""
         return f * (viscosity * self.velocity)
 
+    def force_unit(self, viscosity: float) -> float:
+        """The force of one model unit in N: ``μ c_m / k_m``."""
+        return viscosity * self.velocity * self.length
+
+    def torque_unit(self, viscosity: float) -> float:
+        """The torque of one model unit in N·m: ``μ c_m / k_m²``."""
+        return self.force_unit(viscosity) * self.length
+
     def to_model_force(self, force_si, viscosity: float):
         """Force in N → dimensionless (μ = 1): ``F / (μ c_m / k_m)``."""
-        return force_si / (viscosity * self.velocity * self.length)
+        return force_si / self.force_unit(viscosity)
 
     def to_model_torque(self, torque_si, viscosity: float):
         """Torque in N·m → dimensionless: ``T / (μ c_m / k_m²)``; a magnetic moment in A·m²
         scaled so (with B in T) ``m × B`` is a dimensionless torque."""
-        return torque_si / (viscosity * self.velocity * self.length**2)
+        return torque_si / self.torque_unit(viscosity)
 
     def to_model_time(self, t_si):
         """Seconds → dimensionless time."""

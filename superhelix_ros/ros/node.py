@@ -215,9 +215,13 @@ class SwimmerNode(Node):
 
     def _record_input(self, key: str, msg: Any) -> None:
         """An applied input goes into the bag beside what the node publishes."""
-        if self.bags.recording is not None:  # no serialisation when nothing records
-            self.bags.write(self.inputs[key].topic_name, serialize_message(msg),
-                            time.time_ns())
+        self._to_bag(self.inputs[key].topic_name, msg)
+
+    def _to_bag(self, topic: str, msg: Any) -> None:
+        """Record one message when a bag is open (log time = wall clock, ns; no serialisation
+        when nothing records)."""
+        if self.bags.recording is not None:
+            self.bags.write(topic, serialize_message(msg), time.time_ns())
 
     def _dropped(self, topic: str, err: Exception) -> None:
         count = self.runtime.inputs.count(topic)
@@ -267,8 +271,7 @@ class SwimmerNode(Node):
         publisher = self.topic_publishers[key]
         publisher.publish(msg)
         self.published[publisher.topic_name] += 1
-        if self.bags.recording is not None:
-            self.bags.write(publisher.topic_name, serialize_message(msg), time.time_ns())
+        self._to_bag(publisher.topic_name, msg)
 
     def _start_diagnostics(self, rate: float) -> None:
         if self._diag_timer is not None:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.loads import MAX_LOAD_TWIST, LoadError
-from .config import SwimmerConfig
+from .config import RunSettings, SwimmerConfig
 from .diagnostics import DiagnosticsWindow, status
 from .engine import Flagellum, PreparedGait, Simulation, prepare
 from .gait_worker import GaitChange, GaitWorker
@@ -228,18 +228,18 @@ class SwimmerRuntime:
         as the node applies it) within half the running gait's limit; False sends the
         message through the full check."""
         run, scales = self.config.run, self.prepared.scales
-        unit = run.viscosity * scales.velocity * scales.length  # N per model force unit
-        size = (force / unit + (torque + math.hypot(*run.magnetic_moment) * field)
-                / (unit * scales.length))
+        size = (scales.to_model_force(force, run.viscosity) + scales.to_model_torque(
+            torque + math.hypot(*run.magnetic_moment) * field, run.viscosity))
         return size * self.prepared.swimmer.drift_bound <= 0.5 * MAX_LOAD_TWIST
 
-    def _limits(self) -> str:
-        """The running gait's load limits in SI: a force alone, a torque alone, and the
-        field alone with the moment in force."""
-        swimmer, scales, run = self.prepared.swimmer, self.prepared.scales, self.config.run
-        share = MAX_LOAD_TWIST / swimmer.drift_bound  # |E| allowed, model units
-        force = share * run.viscosity * scales.velocity * scales.length
-        torque = share * run.viscosity * scales.velocity * scales.length**2
+    def _limits(self, run: RunSettings | None = None) -> str:
+        """The running gait's load limits in SI under ``run`` (default the settings in
+        force): a force alone, a torque alone, and the field alone with the moment."""
+        run = self.config.run if run is None else run
+        scales = self.prepared.scales
+        share = MAX_LOAD_TWIST / self.prepared.swimmer.drift_bound  # |E| allowed, model units
+        force = share * scales.force_unit(run.viscosity)
+        torque = share * scales.torque_unit(run.viscosity)
         moment = math.hypot(*run.magnetic_moment)
         field = f", |B| <= {torque / moment:.3g} T with |m| = {moment:.3g} A m^2" \
             if moment > 0 else ""
@@ -297,14 +297,10 @@ class SwimmerRuntime:
         with self.lock:
             load = self.inputs.load(config.run, self.prepared.scales)
             if load is not None and not self._fits(load):
-                old, self.config = self.config, config
-                try:
-                    limits = self._limits()
-                finally:
-                    self.config = old
                 raise ConfigError(f"magnetic_moment = {list(config.run.magnetic_moment)} A "
                                   f"m^2 and viscosity = {config.run.viscosity:g} Pa s make the "
-                                  f"wrench and field in force too strong: {limits}")
+                                  f"wrench and field in force too strong: "
+                                  f"{self._limits(config.run)}")
 
     def _frame(self, previous: int, now: int, everything: bool = False,
                reset: bool = False) -> Frame:
