@@ -31,6 +31,12 @@ __all__ = [
 ]
 
 
+def _floats(v) -> list[float]:
+    """The components of a small vector as Python floats (scalar arithmetic on them is several
+    times cheaper than numpy's on a handful of numbers)."""
+    return np.asarray(v, float).tolist()
+
+
 @dataclass(frozen=True)
 class Pose:
     """Lab pose of the body frame: position ``x`` and unit quaternion ``q = (w, x, y, z)``."""
@@ -56,8 +62,8 @@ class Pose:
 
 def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Hamilton product ``p ⊗ q`` of quaternions (w, x, y, z)."""
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
+    pw, px, py, pz = _floats(p)
+    qw, qx, qy, qz = _floats(q)
     return np.array([
         pw * qw - px * qx - py * qy - pz * qz,
         pw * qx + px * qw + py * qz - pz * qy,
@@ -68,7 +74,7 @@ def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q
+    w, x, y, z = _floats(q)
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
@@ -98,11 +104,11 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
 
 def quat_from_rotvec(w: np.ndarray) -> np.ndarray:
     """``exp`` of a rotation vector as a unit quaternion."""
-    w = np.asarray(w, float)
-    theta = math.sqrt(float(w @ w))
+    x, y, z = _floats(w)
+    theta = math.sqrt(x * x + y * y + z * z)
     half = theta / 2
     scale = 0.5 - theta**2 / 48 if theta < 1e-6 else math.sin(half) / theta
-    return np.array([math.cos(half), *(scale * np.asarray(w))])
+    return np.array([math.cos(half), scale * x, scale * y, scale * z])
 
 
 def rotation_z(angle: float) -> np.ndarray:
@@ -113,8 +119,8 @@ def rotation_z(angle: float) -> np.ndarray:
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a × b`` of two 3-vectors (np.cross costs ~10× more for a single pair)."""
-    a0, a1, a2 = a
-    b0, b1, b2 = b
+    a0, a1, a2 = _floats(a)
+    b0, b1, b2 = _floats(b)
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
@@ -136,8 +142,12 @@ def se3_exp(twist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def twist_bracket(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Lie bracket of se(3) twists ``(u, w)``: ``[a, b] = (w_a × u_b - w_b × u_a, w_a × w_b)``."""
-    return np.concatenate([cross(a[3:], b[:3]) - cross(b[3:], a[:3]),
-                           cross(a[3:], b[3:])])
+    au0, au1, au2, aw0, aw1, aw2 = _floats(a)
+    bu0, bu1, bu2, bw0, bw1, bw2 = _floats(b)
+    return np.array([aw1 * bu2 - aw2 * bu1 - bw1 * au2 + bw2 * au1,
+                     aw2 * bu0 - aw0 * bu2 - bw2 * au0 + bw0 * au2,
+                     aw0 * bu1 - aw1 * bu0 - bw0 * au1 + bw1 * au0,
+                     aw1 * bw2 - aw2 * bw1, aw2 * bw0 - aw0 * bw2, aw0 * bw1 - aw1 * bw0])
 
 
 _G1 = 0.5 - math.sqrt(3) / 6
