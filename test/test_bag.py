@@ -487,3 +487,39 @@ def test_repair_without_a_summary_says_the_loss_is_unknown_and_how_much_is_unrea
     out = capsys.readouterr().out
     assert "how many messages were lost cannot be known" in out
     assert "bytes are in no intact chunk" in out
+
+
+def test_a_zeroed_chunk_under_an_intact_summary_is_counted_damaged_and_its_loss_reported(
+        tmp_path, capsys):
+    from mcap.reader import make_reader
+
+    data = straight_run(tmp_path / "run.mcap", n=300, flush_interval=0.0, chunk_size=4096)\
+        .read_bytes()
+    index = sorted(make_reader(io.BytesIO(data)).get_summary().chunk_indexes,
+                   key=lambda c: c.chunk_start_offset)[3]
+    start, end = index.chunk_start_offset, index.chunk_start_offset + index.chunk_length
+    for name, fill in (("zeroed", bytes(end - start)), ("body", data[start:start + 9]
+                                                       + bytes(end - start - 9))):
+        path = tmp_path / f"{name}.mcap"
+        path.write_bytes(data[:start] + fill + data[end:])
+        _, _, found = repair(path)
+        assert found.damaged_chunks == 1 and not found.complete
+        assert found.expected - len(found.messages) > 0
+    assert cli.main(["bag", "repair", str(tmp_path / "zeroed.mcap"), "-o",
+                     str(tmp_path / "z2.mcap")]) == 0
+    assert "1 damaged chunks skipped" in capsys.readouterr().out
+
+
+def test_repair_reads_the_input_once_and_reports_what_a_plain_read_meets(tmp_path, monkeypatch):
+    from superhelix_ros.bag import reader
+
+    path = straight_run(tmp_path / "run.mcap", n=300, flush_interval=0.0)
+    data = path.read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[:len(data) // 2])
+    plain = open_bag(tmp_path / "cut.mcap").warnings
+    opened = []
+    real = reader.open_bag
+    monkeypatch.setattr(reader, "open_bag", lambda p: opened.append(Path(p)) or real(p))
+    target, bag, _ = repair(tmp_path / "cut.mcap")
+    assert bag.warnings == plain and "ends early (no footer" in plain[0]
+    assert all(p.name.endswith(".repair") for p in opened) and len(opened) == 1

@@ -353,22 +353,28 @@ def test_malformed_params_file_exits_2_with_one_line(tmp_path, text, words):
 
 
 def test_falling_behind_counts_overruns_and_never_publishes_a_stale_state(graph):
+    """A 0.2 s stall of the tick loop: the ticks it covers are skipped and counted, never
+    published late. Every gap in the stamps is a counted overrun (a stall of the shared
+    machine adds gaps and overruns alike, so the check holds on a busy machine)."""
     swimmer, mon = start(graph)
     time.sleep(0.5)
+    counted_from = time.monotonic()
     before = swimmer.runtime.clock.overruns
+    time.sleep(0.1)
     with swimmer.runtime.lock:  # the machine stalls for 0.2 s
         stalled = time.monotonic()
         time.sleep(0.2)
     assert mon.wait_for("/swimmer/pose", 20, after=stalled + 0.2)
-    assert swimmer.runtime.clock.overruns - before >= 30
-    poses = mon.received["/swimmer/pose"].since(stalled - 0.2)
+    overruns = swimmer.runtime.clock.overruns - before
+    assert overruns >= 30
+    poses = mon.received["/swimmer/pose"].since(counted_from + 0.02)
     stamps = np.array([stamp(p) for p in poses])
     assert np.all(np.diff(stamps) > 0)
     ticks = stamps * 200.0
     assert np.allclose(ticks, np.round(ticks), atol=1e-6)  # every state is a tick's own state
-    gap = int(np.argmax(np.diff(stamps)))
-    assert np.diff(stamps)[gap] >= 0.19  # the skipped ticks were skipped, not sent late
-    assert np.all(np.delete(np.diff(stamps), gap) < 0.05)
+    steps = np.round(np.diff(ticks)).astype(int)
+    assert steps.max() >= 38  # the stall's ticks were skipped, not sent late
+    assert int(np.sum(steps - 1)) <= overruns  # every missing tick was counted as an overrun
 
 
 def test_hundreds_of_random_live_parameter_requests_leave_the_node_alive_and_valid(graph):

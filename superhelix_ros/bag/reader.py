@@ -25,7 +25,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from .errors import BagError
-from .recovery import MAGIC, Recovered, recover
+from .recovery import MAGIC, Recovered, damage_warning, recover
 
 __all__ = ["BagMessage", "Bag", "open_bag", "bag_files", "message_class", "decode", "repair",
            "repaired_name", "DECODABLE_ENCODINGS"]
@@ -126,11 +126,7 @@ def _records(bag: Bag, file: Path) -> Iterator[Any]:
         except Exception as err:  # noqa: BLE001 - any damage ends the scan, reported
             bag.complete = False
             f.seek(-8, os.SEEK_END)
-            footer = f.read(8) == MAGIC
-            what = (f"is damaged after record {count} ({type(err).__name__})" if footer
-                    else "ends early (no footer: the recording was interrupted)")
-            warning = (f"{file.name} {what}; read the {count} records before it "
-                       "(`superhelix bag repair` recovers what the file still holds)")
+            warning = damage_warning(file, count, err, f.read(8) == MAGIC)
             if warning not in bag.warnings:
                 bag.warnings.append(warning)
 
@@ -244,15 +240,15 @@ def repair(path: str | os.PathLike, output: str | os.PathLike | None = None,
                        "another -o, or use --in-place to replace the input)")
     with open(source, "rb") as f:
         magic = f.read(8) == MAGIC
-    found = recover(source)
+    found = recover(source)  # the one read of the input
     if not found.channels and not found.messages:
         what = "not an MCAP file (bad magic)" if not magic else "an MCAP file"
         raise BagError(f"{source} is {what} with no intact record to recover: nothing written")
-    try:
-        warnings = open_bag(path).warnings  # what a plain read meets
-    except BagError as err:
-        warnings = [str(err)]
-    bag = Bag(Path(path), files, warnings=warnings, complete=found.complete)
+    bag = Bag(Path(path), files, complete=found.complete)
+    if found.scan_warning:  # what a plain read meets
+        bag.warnings.append(found.scan_warning)
+    for channel in found.channels.values():
+        _note_channel(bag, channel, found.schemas.get(channel.schema_id))
     try:
         fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".repair",
                                     dir=target.parent)

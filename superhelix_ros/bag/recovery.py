@@ -28,10 +28,10 @@ from pathlib import Path
 
 from mcap.data_stream import ReadDataStream
 from mcap.reader import Summary, make_reader
-from mcap.records import Channel, Chunk, Message, Metadata, Schema, Statistics
+from mcap.records import Channel, Chunk, ChunkIndex, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-__all__ = ["MAGIC", "Recovered", "recover"]
+__all__ = ["MAGIC", "Recovered", "recover", "damage_warning"]
 
 #: The 8 bytes an MCAP file starts and ends with.
 MAGIC = b"\x89MCAP0\r\n"
@@ -57,6 +57,8 @@ class Recovered:
     complete: bool = True
     #: bytes of the file in no intact chunk, after a byte resynchronisation (None: not run)
     unchunked: int | None = None
+    #: what a plain read of the file meets (:func:`damage_warning`; None: it reads whole)
+    scan_warning: str | None = None
     _kept: Counter = field(default_factory=Counter, repr=False)
     _pass: Counter = field(default_factory=Counter, repr=False)
     _source: str = field(default="", repr=False)
@@ -85,15 +87,45 @@ class Recovered:
                 self.found[source] = self.found.get(source, 0) + 1
 
 
+def damage_warning(path: Path, records: int, error: Exception | None, footer: bool) -> str:
+    """The one line a plain read of a damaged file gives: where it stopped and why (no footer:
+    an interrupted recording; bad magic: not MCAP), and what to run."""
+    if error is None:
+        return (f"{path.name} is not an MCAP file (bad magic): a plain read gets nothing "
+                "(`superhelix bag repair` recovers what the file still holds)")
+    if footer:
+        what = f"is damaged after record {records} ({type(error).__name__})"
+    else:
+        what = "ends early (no footer: the recording was interrupted)"
+    return (f"{path.name} {what}; read the {records} records before it "
+            "(`superhelix bag repair` recovers what the file still holds)")
+
+
+def _footer(f) -> bool:
+    """True when the file ends with the MCAP magic."""
+    size = f.seek(0, io.SEEK_END)
+    if size < len(MAGIC):
+        return False
+    f.seek(size - len(MAGIC))
+    return f.read(len(MAGIC)) == MAGIC
+
+
 def _scan(path: Path, out: Recovered) -> None:
     with open(path, "rb") as f:
+        if f.read(len(MAGIC)) != MAGIC:
+            out.complete, out.scan_warning = False, damage_warning(path, 0, None, False)
+            return
+        f.seek(0)
+        count = 0
         try:
             for record in StreamReader(f, validate_crcs=True).records:
+                count += 1
                 if isinstance(record, Statistics):  # the summary's count, met on the way
                     out.expected = record.message_count
                 out.add(record, "scan")
-        except Exception:  # noqa: BLE001 - any damage ends the plain read
+        except Exception as err:  # noqa: BLE001 - any damage ends the plain read
             out.complete = False
+            out.scan_warning = damage_warning(path, count, err, _footer(f))
 
 
 def _chunk_records(chunk: Chunk) -> list:
@@ -126,13 +158,30 @@ def _index(path: Path, out: Recovered, summary: Summary) -> None:
                 pass
         for index in summary.chunk_indexes:
             try:
-                f.seek(index.chunk_start_offset + 1 + 8)
-                records = _chunk_records(Chunk.read(ReadDataStream(f)))
+                records = _indexed_chunk(f, index)
             except Exception:  # noqa: BLE001 - a damaged chunk is skipped
                 out.damaged_chunks += 1
                 continue
             for record in records:
                 out.add(record, "index")
+
+
+def _indexed_chunk(f, index: ChunkIndex) -> list:
+    """The records of the chunk ``index`` names, ValueError unless the bytes there are that
+    chunk: its opcode, length, times and sizes as indexed (zeroed or overwritten bytes read as
+    an empty chunk with no CRC otherwise) and its CRC."""
+    f.seek(index.chunk_start_offset)
+    opcode, length = struct.unpack("<BQ", f.read(9))
+    if opcode != _CHUNK_OPCODE or length + 9 != index.chunk_length:
+        raise ValueError("no chunk record where the index points")
+    chunk = Chunk.read(ReadDataStream(f))
+    if ((chunk.message_start_time, chunk.message_end_time, chunk.uncompressed_size,
+         chunk.compression, len(chunk.data)) != (index.message_start_time,
+                                                 index.message_end_time,
+                                                 index.uncompressed_size, index.compression,
+                                                 index.compressed_size)):
+        raise ValueError("the chunk differs from its index entry")
+    return _chunk_records(chunk)
 
 
 def _resync(path: Path, out: Recovered) -> None:
