@@ -1,0 +1,350 @@
+"""Several swimmers and a wall in one fluid (docs/model.md §9): each filament's SBT with the flow
+of the others and of the wall images, all force- and torque-free (or under their loads)
+together.
+
+Swimmer i, at its phase t_i, has its body-frame (c = 0 frame) centreline X_i on its solver's
+nodes and its lab pose (E_i, x_i): lab nodes ``Y_i = x_i + E_i X_i``. The fluid force on it per
+length is f_i (body components). The others, and the wall's images of all (its own included),
+add at its nodes the flow
+
+    u_i = -(1/8π) Σ_j K_ij f_j,   K_ij = E_iᵀ G(Y_i, Y_j) E_j w_j
+
+(G the Stokeslet of :mod:`.wall`, with Blake's image; for j = i only the image), and its SBT sees
+its velocity relative to that flow: ``f_i = F_i[Ẋ_i + V_i ξ_i - u_i]`` with its own force operator
+F_i (local and non-local free-space terms unchanged), closed by ``∫ f_i·V_i ds + E_i = 0``.
+
+Two solutions of the same linear system:
+
+* :meth:`Suspension.solve` – the structure: each swimmer's own operator and 6×6 balance
+  factorised once; the coupling is the fixed point ``f = f⁰ + L f`` (L: the flow of f, answered by
+  every swimmer alone), solved by GMRES on ``(I - L) f = f⁰`` (the block-diagonal solves are the
+  preconditioner);
+* :meth:`Suspension.solve_direct` – every swimmer's Galerkin unknowns and twist in one dense
+  system (for checking).
+
+Heads are not coupled yet: a swimmer with a head is refused.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse.linalg import LinearOperator, gmres
+
+from .errors import SuperhelixError
+from .filament import FilamentSolver, Solution, rigid_modes
+from .wall import Wall, blake_image, rotated, stokeslet
+
+__all__ = ["Placement", "PhaseResponse", "CoupledResult", "Suspension", "ContactError",
+           "MIN_GAP_RADII", "dipole_flow"]
+
+#: Closest approach allowed between two filaments, or of a filament to the wall, in filament
+#: radii: the point-force (Stokeslet) picture of a neighbour's flow is off by O((a/d)²), a few
+#: per cent at this gap. Contact itself is outside the model.
+MIN_GAP_RADII = 5.0
+
+
+class ContactError(SuperhelixError):
+    """Two filaments, or a filament and the wall, closer than the model allows."""
+
+
+@dataclass(frozen=True)
+class Placement:
+    """One swimmer in the shared fluid: its SBT ``solver`` (c = 0 frame), its phase ``t``,
+    the lab orientation ``rotation`` (3×3, body → lab) and ``position`` of that frame, and an
+    optional ``load`` (force and torque on the swimmer about its body origin, body
+    components, μ = 1)."""
+
+    solver: FilamentSolver
+    t: float = 0.0
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    load: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class CoupledResult:
+    """Per swimmer its body-frame :class:`~.filament.Solution` (with the coupled force
+    density), and the solve's report: GMRES iterations and the relative residual reached."""
+
+    solutions: list[Solution]
+    iterations: int
+    residual: float
+
+
+class PhaseResponse:
+    """What a swimmer's coupled problem needs of its own at one phase, independent of its
+    pose (so it is reused wherever and whenever the swimmer is at that phase): the snapshot,
+    the factorised force operator, the rigid modes and their forces, the 6×6 resistance and
+    the free right-hand side."""
+
+    def __init__(self, solver: FilamentSolver, t: float) -> None:
+        if getattr(solver, "head", None) is not None:
+            raise SuperhelixError("coupled swimmers with a head are not modelled yet: "
+                                  "allowed head_radius = 0")
+        if solver.model != "sbt":
+            raise SuperhelixError(f"coupled swimmers need the non-local model: model = "
+                                  f"{solver.model!r}, allowed 'sbt'")
+        self.solver = solver
+        self.snap = solver.snapshot(t)
+        self.force = solver.force_operator(self.snap)
+        self.modes = rigid_modes(self.snap.X)
+        forces = self.force(np.concatenate([self.modes, self.snap.Xdot[:, :, None]], axis=2))
+        proj = np.einsum("q,qai,qaj->ij", self.snap.w, self.modes, forces)
+        self.resist = -proj[:, :6]
+        self.rhs = proj[:, 6]
+        self.mode_forces = forces[:, :, :6]
+        self.free_force = forces[:, :, 6]
+        self.size = 3 * self.snap.X.shape[0]
+
+
+class _Member:
+    """A swimmer of the suspension: its phase response, pose and load."""
+
+    def __init__(self, placement: Placement, response: PhaseResponse) -> None:
+        rotation = np.asarray(placement.rotation, float)
+        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9):
+            raise SuperhelixError("a placement's rotation must be orthonormal")
+        self.placement = placement
+        self.rotation = rotation
+        self.position = np.asarray(placement.position, float).reshape(3)
+        self.load = np.zeros(6) if placement.load is None else np.asarray(placement.load,
+                                                                          float)
+        self.solver = response.solver
+        self.snap, self.force, self.modes = response.snap, response.force, response.modes
+        self.resist, self.rhs = response.resist, response.rhs + self.load
+        self.mode_forces, self.free_force = response.mode_forces, response.free_force
+        self.size = response.size
+        self.lab = self.position + self.snap.X @ rotation.T
+
+    def respond(self, u: np.ndarray, constant: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Force density and twist of this swimmer alone in the flow u (Q, 3): the linear
+        response to u, plus the free swimming when ``constant``."""
+        g = self.force(-u[:, :, None])[:, :, 0]
+        rhs = np.einsum("q,qai,qa->i", self.snap.w, self.modes, g)
+        if constant:
+            rhs = rhs + self.rhs
+            g = g + self.free_force
+        xi = np.linalg.solve(self.resist, rhs)
+        return g + self.mode_forces @ xi, xi
+
+    def solution(self, f: np.ndarray, xi: np.ndarray) -> Solution:
+        """The body-frame record (power with the velocity relative to the ambient flow left
+        out: the centreline's own velocity times the force)."""
+        snap = self.snap
+        v = snap.Xdot + self.modes @ xi
+        power = -float(np.einsum("q,qa,qa->", snap.w, v, f))
+        return Solution(snap.t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L,
+                        power, resistance=self.resist)
+
+
+class Suspension:
+    """N swimmers (:class:`Placement`) and an optional no-slip ``wall`` in one fluid at one
+    instant; see the module docstring. ``responses(solver, t)`` gives each swimmer's
+    :class:`PhaseResponse` (default: computed afresh; a cache reuses them). Raises
+    :class:`ContactError` when two filaments, or a filament and the wall, come closer than
+    :data:`MIN_GAP_RADII` radii."""
+
+    def __init__(self, placements: Sequence[Placement], wall: Wall | None = None,
+                 responses: Callable[[FilamentSolver, float], PhaseResponse] = PhaseResponse
+                 ) -> None:
+        if not placements:
+            raise SuperhelixError("a suspension needs at least one swimmer")
+        self.members = [_Member(p, responses(p.solver, p.t)) for p in placements]
+        self.wall = wall
+        self._check_gaps()
+        self.coupling = [[self._block(i, j) for j in range(len(self.members))]
+                         for i in range(len(self.members))]
+
+    def _check_gaps(self) -> None:
+        members = self.members
+        for i, m in enumerate(members):
+            radius = m.solver.curve.radius
+            if self.wall is not None:
+                height = float(self.wall.height(m.lab).min())
+                if height < MIN_GAP_RADII * radius:
+                    raise ContactError(
+                        f"swimmer {i} comes within {height:.3g} of the wall: allowed >= "
+                        f"{MIN_GAP_RADII:g} filament radii = {MIN_GAP_RADII * radius:.3g} "
+                        "(contact is outside the model)")
+            for j in range(i + 1, len(members)):
+                gap = _closest(m.lab, members[j].lab)
+                least = MIN_GAP_RADII * max(radius, members[j].solver.curve.radius)
+                if gap < least:
+                    raise ContactError(
+                        f"swimmers {i} and {j} come within {gap:.3g} of each other: allowed "
+                        f">= {MIN_GAP_RADII:g} filament radii = {least:.3g} (contact is "
+                        "outside the model)")
+
+    def _block(self, i: int, j: int) -> np.ndarray | None:
+        """``K_ij`` (3Q_i × 3Q_j, rows (node, component) in body i, columns in body j, the
+        source weights included), or None when there is nothing (j = i without a wall)."""
+        a, b = self.members[i], self.members[j]
+        G = blake_image(a.lab, b.lab, self.wall) if self.wall is not None else None
+        if i != j:
+            G = stokeslet(a.lab, b.lab) if G is None else G + stokeslet(a.lab, b.lab)
+        if G is None:
+            return None
+        G = rotated(G, a.rotation, b.rotation) * b.snap.w[None, None, :, None]
+        return G.reshape(a.size, b.size)
+
+    def flows(self, forces: Sequence[np.ndarray]) -> list[np.ndarray]:
+        """The ambient flow ``u_i`` (Q_i, 3; body i components) of the force densities
+        ``forces`` (fluid on filament j, body j components) of the other swimmers and the
+        wall images."""
+        out = []
+        for i, m in enumerate(self.members):
+            u = np.zeros(m.size)
+            for j, f in enumerate(forces):
+                if self.coupling[i][j] is not None:
+                    u -= self.coupling[i][j] @ f.reshape(-1) / (8.0 * math.pi)
+            out.append(u.reshape(-1, 3))
+        return out
+
+    def _split(self, vector: np.ndarray) -> list[np.ndarray]:
+        edges = np.cumsum([0] + [m.size for m in self.members])
+        return [vector[lo:hi].reshape(-1, 3) for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
+
+    def solve(self, tol: float = 1e-10, max_iterations: int = 200) -> CoupledResult:
+        """The coupled swimming by GMRES on the force densities (see the module docstring);
+        SuperhelixError when it does not reach ``tol`` (relative residual) in
+        ``max_iterations``."""
+        zero = [np.zeros((m.size // 3, 3)) for m in self.members]
+        base = [m.respond(u, True) for m, u in zip(self.members, zero, strict=True)]
+        f0 = np.concatenate([f.reshape(-1) for f, _ in base])
+        if len(self.members) == 1 and self.wall is None:
+            f, xi = base[0]
+            return CoupledResult([self.members[0].solution(f, xi)], 0, 0.0)
+
+        def apply(vector: np.ndarray) -> np.ndarray:
+            flows = self.flows(self._split(vector))
+            response = [m.respond(u, False)[0] for m, u in zip(self.members, flows, strict=True)]
+            return vector - np.concatenate([r.reshape(-1) for r in response])
+
+        count = [0]
+
+        def note(_residual) -> None:
+            count[0] += 1
+
+        n = f0.size
+        f, info = gmres(LinearOperator((n, n), matvec=apply), f0, rtol=tol, atol=0.0,
+                        restart=min(n, 60), maxiter=max_iterations, callback=note,
+                        callback_type="pr_norm")
+        residual = float(np.linalg.norm(apply(f) - f0) / max(np.linalg.norm(f0), 1e-300))
+        if info != 0 or not residual <= 10 * tol:
+            raise SuperhelixError(f"the coupled solve did not converge: relative residual "
+                                  f"{residual:.1e} after {count[0]} iterations, allowed <= "
+                                  f"{tol:g} (swimmers too close for the iteration)")
+        flows = self.flows(self._split(f))
+        solutions = []
+        for m, u in zip(self.members, flows, strict=True):
+            fi, xi = m.respond(u, True)
+            solutions.append(m.solution(fi, xi))
+        return CoupledResult(solutions, count[0], residual)
+
+    def _galerkin(self) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+        """Every swimmer's Galerkin unknowns in one dense operator, coupling included:
+        ``A_i c_i + Π_i Σ_j K_ij 𝒫_j c_j`` (Π_i: node velocities → tested coefficients,
+        ``Pwᵀ ⊗ I₃``; 𝒫_j: coefficients → node values, ``P ⊗ I₃``), with each swimmer's (Π, 𝒫)
+        and the offsets of its block."""
+        maps, sizes = [], []
+        for m in self.members:
+            A, P = m.solver.galerkin_matrix(m.snap)
+            Pw = P * m.snap.w[:, None]
+            maps.append((A, np.kron(Pw.T, np.eye(3)), np.kron(P, np.eye(3))))
+            sizes.append(A.shape[0])
+        edges = np.cumsum([0] + sizes)
+        system = np.zeros((edges[-1], edges[-1]))
+        for i, (A, proj, _) in enumerate(maps):
+            rows = slice(edges[i], edges[i + 1])
+            system[rows, rows] += A
+            for j, (_, _, interp) in enumerate(maps):
+                if self.coupling[i][j] is not None:
+                    system[rows, edges[j]:edges[j + 1]] += proj @ self.coupling[i][j] @ interp
+        return system, [(proj, interp) for _, proj, interp in maps], edges
+
+    def solve_direct(self) -> CoupledResult:
+        """The same problem as one dense system in every swimmer's Galerkin coefficients and
+        twist (for checking :meth:`solve`; its cost grows as the cube of all unknowns)."""
+        galerkin, maps, edges = self._galerkin()
+        k, n = edges[-1], len(self.members)
+        system = np.zeros((k + 6 * n, k + 6 * n))
+        system[:k, :k] = galerkin
+        rhs = np.zeros(k + 6 * n)
+        for i, (m, (proj, interp)) in enumerate(zip(self.members, maps, strict=True)):
+            rows, twist = slice(edges[i], edges[i + 1]), slice(k + 6 * i, k + 6 * i + 6)
+            V = m.modes.reshape(-1, 6)
+            system[rows, twist] = 8.0 * math.pi * proj @ V
+            rhs[rows] = -8.0 * math.pi * proj @ m.snap.Xdot.reshape(-1)
+            system[twist, rows] = (V * np.repeat(m.snap.w, 3)[:, None]).T @ interp
+            rhs[twist] = -m.load
+        x = np.linalg.solve(system, rhs)
+        solutions = [m.solution((interp @ x[edges[i]:edges[i + 1]]).reshape(-1, 3),
+                                x[k + 6 * i:k + 6 * i + 6])
+                     for i, (m, (_, interp)) in enumerate(zip(self.members, maps, strict=True))]
+        return CoupledResult(solutions, 0, 0.0)
+
+    def resistance(self) -> np.ndarray:
+        """The grand resistance (6N × 6N) of the swimmers frozen at their phases: rigid twists
+        (body components, each about its own body origin) → force and torque each exerts on the
+        fluid, with every coupling and image (dense solve)."""
+        galerkin, maps, edges = self._galerkin()
+        n = len(self.members)
+        rhs = np.zeros((edges[-1], 6 * n))
+        for i, (m, (proj, _)) in enumerate(zip(self.members, maps, strict=True)):
+            rhs[edges[i]:edges[i + 1], 6 * i:6 * i + 6] = (-8.0 * math.pi * proj
+                                                            @ m.modes.reshape(-1, 6))
+        coef = np.linalg.solve(galerkin, rhs)
+        out = np.zeros((6 * n, 6 * n))
+        for i, (m, (_, interp)) in enumerate(zip(self.members, maps, strict=True)):
+            V = m.modes.reshape(-1, 6) * np.repeat(m.snap.w, 3)[:, None]
+            out[6 * i:6 * i + 6] = -V.T @ interp @ coef[edges[i]:edges[i + 1]]
+        return out
+
+    def flow_at(self, points: np.ndarray, result: CoupledResult) -> np.ndarray:
+        """The lab flow at lab ``points`` (P, 3) in the fluid: the Stokeslets of every
+        swimmer's force density in ``result`` (their force on the fluid, ``-f``) and their wall
+        images, ``u = -(1/8π) Σ_j Σ_q w_q G(x, Y_jq) E_j f_jq``."""
+        points = np.asarray(points, float).reshape(-1, 3)
+        u = np.zeros_like(points)
+        for m, sol in zip(self.members, result.solutions, strict=True):
+            G = stokeslet(points, m.lab)
+            if self.wall is not None:
+                G = G + blake_image(points, m.lab, self.wall)
+            lab_force = (sol.f @ m.rotation.T) * m.snap.w[:, None]
+            u -= np.einsum("pasb,sb->pa", G, lab_force) / (8.0 * math.pi)
+        return u
+
+    def force_dipole(self, i: int, result: CoupledResult) -> tuple[np.ndarray, np.ndarray]:
+        """Swimmer i's centreline centroid ``x₀`` (lab) and the first moment of its force
+        density about it, ``D_jk = ∫ F_j (Y - x₀)_k ds`` (F = E f, the fluid's force on the
+        filament, lab components)."""
+        m = self.members[i]
+        w = m.snap.w
+        centre = (w @ m.lab) / w.sum()
+        F = result.solutions[i].f @ m.rotation.T
+        return centre, np.einsum("q,qj,qk->jk", w, F, m.lab - centre)
+
+
+def dipole_flow(points: np.ndarray, centre: np.ndarray, moment: np.ndarray) -> np.ndarray:
+    """Far flow of a force- and torque-free filament (docs/model.md §9):
+    ``u_i = -(1/8π) ∂_k G_ij(x - x₀) D_jk``, with ``∂_k G_ij(r) = (δ_ij r_k - δ_ik r_j -
+    δ_jk r_i)/r³ + 3 r_i r_j r_k / r⁵``, decaying as 1/|x - x₀|²."""
+    r = np.asarray(points, float).reshape(-1, 3) - centre
+    n = np.linalg.norm(r, axis=1)
+    eye = np.eye(3)
+    dG = ((eye[None, :, :, None] * r[:, None, None, :] - eye[None, :, None, :] * r[:, None, :,
+                                                                                   None]
+           - eye[None, None, :, :] * r[:, :, None, None]) / n[:, None, None, None] ** 3
+          + 3 * np.einsum("pi,pj,pk->pijk", r, r, r) / n[:, None, None, None] ** 5)
+    return -np.einsum("pijk,jk->pi", dG, moment) / (8.0 * math.pi)
+
+
+def _closest(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance between two point sets."""
+    d = a[:, None, :] - b[None, :, :]
+    return float(np.sqrt(np.einsum("psa,psa->ps", d, d).min()))
+

@@ -1,0 +1,166 @@
+"""Several swimmers and a wall in one fluid (issue 12, docs/model.md §9): Blake's image system,
+the coupled SBT solve (iterative against dense), the free limits, the far field and the drag of
+a rod near a wall against the asymptotics of Katz, Blake & Paveri-Fontana (1975)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from superhelix_ros.model.coupling import (
+    ContactError,
+    Placement,
+    Suspension,
+    dipole_flow,
+)
+from superhelix_ros.model.geometry import StraightRod
+from superhelix_ros.model.kinematics import quat_to_matrix
+from superhelix_ros.model.resolution import Resolution
+from superhelix_ros.model.sbt import SbtSolver
+from superhelix_ros.model.solvers import make_solver
+from superhelix_ros.model.species import preset
+from superhelix_ros.model.wall import Wall, blake_image, stokeslet
+
+
+@pytest.fixture(scope="module")
+def culicoides():
+    return make_solver(preset("culicoides_melleus", "opposite"))
+
+
+def _tilted() -> np.ndarray:
+    q = np.array([0.9, 0.1, -0.3, 0.2])
+    return quat_to_matrix(q / np.linalg.norm(q))
+
+
+@pytest.mark.parametrize("normal", [[0, 0, 1.0], [1.0, 0, 0], [0.3, -0.5, 0.8]])
+def test_blake_tensor_vanishes_on_the_wall_is_divergence_free_and_reciprocal(normal):
+    rng = np.random.default_rng(1)
+    wall = Wall(np.array([0.5, -1.0, 2.0]), np.array(normal))
+    tangents = wall.basis[:2]
+
+    def above(n, spread, lo, hi):
+        return (wall.point + rng.normal(size=(n, 2)) @ tangents * spread
+                + np.outer(rng.uniform(lo, hi, n), wall.normal))
+
+    def green(x, y):
+        return stokeslet(x, y) + blake_image(x, y, wall)
+
+    sources = above(5, 2.0, 0.5, 3.0)
+    on_wall = above(7, 3.0, 0.0, 0.0)
+    assert np.abs(green(on_wall, sources)).max() < 1e-14  # no slip, exactly
+    assert np.abs(stokeslet(on_wall, sources)).max() > 0.5  # which the free kernel breaks
+    targets = above(4, 1.0, 0.5, 3.0)
+    h = 1e-5
+    div = sum((green(targets + h * e, sources)[:, a] - green(targets - h * e, sources)[:, a])
+              / (2 * h) for a, e in enumerate(np.eye(3)))
+    assert np.abs(div).max() < 1e-8
+    assert np.allclose(green(targets, sources),
+                       green(sources, targets).transpose(2, 3, 0, 1), atol=1e-15)
+
+
+def test_far_neighbours_and_a_far_wall_reproduce_the_free_swimmer_to_1e_6(culicoides):
+    free = culicoides.solve(0.3)
+    far = 1e4 * free.L
+    pair = Suspension([Placement(culicoides, 0.3),
+                       Placement(culicoides, 0.3, position=np.array([far, 0.0, 0.0]))])
+    walled = Suspension([Placement(culicoides, 0.3, position=np.array([far, 0.0, 0.0]))],
+                        wall=Wall(np.zeros(3), np.array([1.0, 0.0, 0.0])))
+    for result in (pair.solve(), pair.solve_direct(), walled.solve(), walled.solve_direct()):
+        for sol in result.solutions:
+            assert np.abs(sol.U - free.U).max() < 1e-6 * np.abs(free.U).max()
+            assert np.abs(sol.Omega - free.Omega).max() < 1e-6 * np.abs(free.Omega).max()
+    near = Suspension([Placement(culicoides, 0.3),
+                       Placement(culicoides, 0.3, position=np.array([0.3 * free.L, 0, 0]))])
+    assert np.abs(near.solve().solutions[0].U - free.U).max() > 1e-4 * np.abs(free.U).max()
+
+
+def test_iterative_coupled_solve_matches_the_dense_direct_solve(culicoides):
+    L = culicoides.solve(0.0).L
+    suspension = Suspension(
+        [Placement(culicoides, 0.3),
+         Placement(culicoides, 1.1, rotation=_tilted(), position=np.array([0.8, 0.1, 0.2]) * L),
+         Placement(culicoides, 4.0, position=np.array([0.0, 0.9, 0.0]) * L,
+                   load=np.array([0.0, 0.0, 50.0, 0.0, 0.0, 0.0]))],
+        wall=Wall(np.array([-0.4 * L, 0.0, 0.0]), np.array([1.0, 0.1, 0.0])))
+    iterative, direct = suspension.solve(), suspension.solve_direct()
+    assert iterative.iterations >= 3 and iterative.residual < 1e-9
+    for a, b in zip(iterative.solutions, direct.solutions, strict=True):
+        scale = np.abs(b.U).max() + np.abs(b.Omega).max()
+        assert np.abs(a.U - b.U).max() + np.abs(a.Omega - b.Omega).max() < 1e-8 * scale
+        assert np.abs(a.f - b.f).max() < 1e-8 * np.abs(b.f).max()
+
+
+def test_coupled_grand_resistance_is_symmetric_and_positive_definite(culicoides):
+    """Lorentz reciprocity holds for the coupled filaments and their images as for one."""
+    L = culicoides.solve(0.0).L
+    R = Suspension([Placement(culicoides, 0.3),
+                    Placement(culicoides, 1.1, rotation=_tilted(),
+                              position=np.array([0.8, 0.1, 0.2]) * L)],
+                   wall=Wall(np.array([-0.4 * L, 0.0, 0.0]), np.array([1.0, 0.1, 0.0]))
+                   ).resistance()
+    assert np.abs(R - R.T).max() < 1e-8 * np.abs(R).max()
+    assert np.linalg.eigvalsh(0.5 * (R + R.T))[0] > 0
+    coupled = R[:6, 6:]
+    assert np.abs(coupled).max() > 1e-3 * np.abs(R[:6, :6]).max()  # the blocks do couple
+
+
+@pytest.mark.parametrize("species", ["culicoides_melleus", "tenebrio_molitor"])
+def test_far_flow_of_a_swimmer_is_its_force_dipole_decaying_as_inverse_square(species):
+    solver = make_solver(preset(species, "opposite"))
+    suspension = Suspension([Placement(solver, 0.0)])
+    result = suspension.solve()
+    L = result.solutions[0].L
+    centre, moment = suspension.force_dipole(0, result)
+    directions = np.random.default_rng(0).normal(size=(20, 3))
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    errors = []
+    for d in (5.0, 10.0, 20.0):
+        points = centre + d * L * directions
+        exact, dipole = suspension.flow_at(points, result), dipole_flow(points, centre, moment)
+        errors.append(np.linalg.norm(exact - dipole) / np.linalg.norm(dipole))
+    # the next multipole falls off one power faster: the relative error halves with d
+    assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.02)
+    assert errors[1] / errors[2] == pytest.approx(2.0, rel=0.02)
+    if species == "tenebrio_molitor":  # a strong dipole: a few % from 5 body lengths on
+        assert errors[0] < 0.07 and errors[2] < 0.02
+
+
+def test_rod_near_a_wall_has_the_katz_blake_paveri_fontana_drag_per_length():
+    """A rod of radius a parallel to the wall at height h, a << h << L: per length 2πμ/ln(2h/a)
+    along it, 4πμ/ln(2h/a) across it parallel to the wall, 4πμ/(ln(2h/a) - 1) towards the
+    wall (at mid-length; the ends lower the total drag by a few per cent)."""
+    L, a = 1.0, 1e-4
+    solver = SbtSolver(StraightRod(L, a), Resolution(modes=40, panels=60))
+    along_x = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # body z → lab x
+    for ratio in (50.0, 100.0):
+        h = ratio * a
+        suspension = Suspension([Placement(solver, 0.0, rotation=along_x,
+                                           position=np.array([0.0, 0.0, h]))],
+                                wall=Wall(np.zeros(3), np.array([0.0, 0.0, 1.0])))
+        galerkin, maps, _ = suspension._galerkin()
+        member = suspension.members[0]
+        proj, interp = maps[0]
+        coef = np.linalg.solve(galerkin, -8 * math.pi * proj @ member.modes.reshape(-1, 6)[:, :3])
+        f = (interp @ coef).reshape(-1, 3, 3)
+        mid = int(np.argmin(np.abs(member.snap.s - L / 2)))
+        log = math.log(2 * h / a)
+        assert -f[mid, 2, 2] == pytest.approx(2 * math.pi / log, rel=1e-3)  # along the rod
+        assert -f[mid, 1, 1] == pytest.approx(4 * math.pi / log, rel=1e-3)  # across, parallel
+        assert -f[mid, 0, 0] == pytest.approx(4 * math.pi / (log - 1), rel=1e-3)  # to the wall
+        total = suspension.resistance()[2, 2] / L
+        assert 0.9 < total / (2 * math.pi / log) < 1.0
+
+
+def test_contact_with_a_neighbour_or_the_wall_is_refused_with_the_gap_and_the_minimum(
+        culicoides):
+    radius = culicoides.curve.radius
+    with pytest.raises(ContactError, match=r"swimmers 0 and 1 come within .* allowed >= 5 "
+                                           r"filament radii"):
+        Suspension([Placement(culicoides, 0.3), Placement(culicoides, 0.3,
+                                                          position=np.array([radius, 0, 0]))])
+    lowest = culicoides.snapshot(0.3).X[:, 0].min()
+    with pytest.raises(ContactError, match="swimmer 0 comes within .* of the wall"):
+        Suspension([Placement(culicoides, 0.3)],
+                   wall=Wall(np.array([lowest - radius, 0, 0]), np.array([1.0, 0, 0])))
