@@ -248,6 +248,82 @@ def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOL
     return rows
 
 
+def cmd_interact(args: argparse.Namespace) -> int:
+    """``superhelix interact``: several swimmers (and a wall) coupled through the fluid."""
+    from .layouts import load_layout, side_by_side
+    from .model.interaction import CoupledMotion
+
+    check_tolerance(args.tol)
+    if args.config is not None:
+        given = [f"--{k.replace('_', '-')}" for k in ("species", "chirality", "count",
+                                                       "spacing", "wall_distance", *GAIT_FIELDS)
+                 if getattr(args, k) is not None]
+        if given:
+            raise SuperhelixError(f"--config gives the whole layout: {', '.join(given)} would "
+                                  "do nothing (put them in the file)")
+        starts, wall = load_layout(args.config)
+    else:
+        if args.head_radius is not None:
+            raise SuperhelixError("coupled swimmers with a head are not modelled yet: allowed "
+                                  "no --head-radius")
+        gait, _, _ = _gait_from_args(args)
+        count = args.count if args.count is not None else 1 if args.spacing is None else 2
+        starts, wall = side_by_side(gait, count, args.spacing, args.wall_distance)
+    solvers, accuracy = {}, []
+    for start in starts:  # each distinct gait at its certified resolution
+        if start.gait not in solvers:
+            result = swim(start.gait, tol=args.tol)
+            solvers[start.gait] = result.solver
+            accuracy.append(result.accuracy)
+    motion = CoupledMotion(starts, wall, steps_per_period=args.steps_per_period,
+                           coupling=args.coupling, solvers=solvers)
+    bar = None if args.json or not sys.stderr.isatty() else ProgressBar(1.0)
+    run = motion.run(args.periods, progress=None if bar is None else
+                     (lambda done, total: bar.update(done / total, f"step {done}/{total}")))
+    if bar is not None:
+        bar.close()
+    single = max(a.estimate for a in accuracy)
+    converged = all(a.converged for a in accuracy)
+    length = solvers[starts[0].gait].length0
+    span = float(run.times[-1])
+    swimmers = [{"U_mean": u.tolist(), "start": p[0].tolist(), "end": p[-1].tolist(),
+                 "end_orientation": q[-1].tolist()}
+                for u, p, q in zip(run.mean_velocity, run.positions, run.quaternions,
+                                   strict=True)]
+    if args.json:
+        print(json.dumps({
+            "swimmers": swimmers,
+            "wall": None if wall is None else {"point": wall.point.tolist(),
+                                               "normal": wall.normal.tolist()},
+            "periods": span / (2 * np.pi), "steps_per_period": run.steps_per_period,
+            "coupling": args.coupling, "error": run.error, "closest": run.closest,
+            "body_length": length, "solves": run.solves, "wall_time": run.seconds,
+            "accuracy": {"single_swimmer": single, "converged": converged,
+                         "end_position": run.error}}, allow_nan=False))
+        return 0
+    where = "no wall"
+    if wall is not None:
+        where = (f"wall through ({', '.join(f'{v:.5g}' for v in wall.point)}) normal "
+                 f"({', '.join(f'{v:.3g}' for v in wall.normal)})")
+    print(f"swimmers     {len(starts)}, {where}; body length L = {length:.5g} (model lengths)")
+    print(f"run          {span / (2 * np.pi):g} periods, {run.steps_per_period} steps per "
+          f"period, coupling at every {args.coupling}")
+    for k, sw in enumerate(swimmers):
+        u, x0, x1 = sw["U_mean"], sw["start"], sw["end"]
+        print(f"swimmer {k:<4d} <U> ({u[0]:+.5g}, {u[1]:+.5g}, {u[2]:+.5g})  from "
+              f"({x0[0]:.5g}, {x0[1]:.5g}, {x0[2]:.5g}) to ({x1[0]:.5g}, {x1[1]:.5g}, "
+              f"{x1[2]:.5g})")
+    print(f"closest      {run.closest:.4g} (between two filaments or a filament and the wall)")
+    print(f"accuracy     end positions to {run.error:.1e} (steps halved); each swimmer alone "
+          f"to {single:.1e} relative ({'converged' if converged else 'NOT converged'} to "
+          f"{args.tol:g})")
+    print(f"cost         {run.solves} coupled solves in {run.seconds:.3f} s")
+    if not converged:
+        print(f"superhelix: warning: not converged to {args.tol:g}: a swimmer alone is only "
+              f"accurate to {single:.1e}", file=sys.stderr)
+    return 0
+
+
 def cmd_table(args: argparse.Namespace) -> int:
     """``superhelix table``: the species table."""
     start = time.perf_counter()
@@ -667,6 +743,32 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--in-place", action="store_true", help="replace the input, after the "
                      "repaired copy has been written and read back")
     rep.set_defaults(func=cmd_repair)
+    inter = sub.add_parser(
+        "interact", help="several swimmers and a wall coupled through the fluid",
+        description="Swimmers side by side along x at --spacing (axes along z, in phase), "
+        "optionally beside the no-slip plane x = -H (--wall-distance H), or any layout from "
+        "--config FILE.yaml (docs/model.md §9); lengths in model units (1/k_m), the body "
+        "length is printed.")
+    _add_gait_arguments(inter)
+    inter.add_argument("--count", type=int,
+                       help="number of swimmers, 1 to 16 (default 2 with --spacing, else 1)")
+    inter.add_argument("--spacing", type=float, metavar="D",
+                       help="distance between neighbours along x (model lengths)")
+    inter.add_argument("--wall-distance", type=float, metavar="H",
+                       help="a no-slip wall at x = -H, parallel to the swimmers' axes")
+    inter.add_argument("--config", metavar="FILE.yaml",
+                       help="a general layout: swimmers (gait, position, orientation, phase) "
+                            "and wall (superhelix_ros/layouts.py)")
+    inter.add_argument("--periods", type=float, default=2.0, metavar="P",
+                       help="beat periods to run (default 2)")
+    inter.add_argument("--steps-per-period", type=int, default=8, metavar="N",
+                       help="time steps per period, even, >= 4 (default 8)")
+    inter.add_argument("--coupling", choices=("step", "stage"), default="step",
+                       help="coupled solve once per step (default) or at every stage")
+    inter.add_argument("--tol", type=float, default=TOLERANCE,
+                       help=f"relative tolerance of each swimmer alone (default {TOLERANCE:g})")
+    inter.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    inter.set_defaults(func=cmd_interact)
     swp = sub.add_parser("sweep", help="resumable grid of gaits into a CSV file")
     swp.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:COUNT",
                      help="a gridded parameter (R K r c N a eps), or NAME=V1,V2,...")

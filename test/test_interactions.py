@@ -4,11 +4,14 @@ a rod near a wall against the asymptotics of Katz, Blake & Paveri-Fontana (1975)
 
 from __future__ import annotations
 
+import json
 import math
+import re
 
 import numpy as np
 import pytest
 
+from superhelix_ros.model import SuperhelixError
 from superhelix_ros.model.coupling import (
     ContactError,
     Placement,
@@ -16,11 +19,14 @@ from superhelix_ros.model.coupling import (
     dipole_flow,
 )
 from superhelix_ros.model.geometry import StraightRod
-from superhelix_ros.model.kinematics import quat_to_matrix
+from superhelix_ros.model.head import Head
+from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart
+from superhelix_ros.model.kinematics import Pose, quat_to_matrix
 from superhelix_ros.model.resolution import Resolution
 from superhelix_ros.model.sbt import SbtSolver
 from superhelix_ros.model.solvers import make_solver
 from superhelix_ros.model.species import preset
+from superhelix_ros.model.swimming import integrate
 from superhelix_ros.model.wall import Wall, blake_image, stokeslet
 
 
@@ -53,11 +59,11 @@ def test_blake_tensor_vanishes_on_the_wall_is_divergence_free_and_reciprocal(nor
     assert np.abs(stokeslet(on_wall, sources)).max() > 0.5  # which the free kernel breaks
     targets = above(4, 1.0, 0.5, 3.0)
     h = 1e-5
-    div = sum((green(targets + h * e, sources)[:, a] - green(targets - h * e, sources)[:, a])
+    div = sum((green(targets + h * e, sources)[a] - green(targets - h * e, sources)[a])
               / (2 * h) for a, e in enumerate(np.eye(3)))
     assert np.abs(div).max() < 1e-8
     assert np.allclose(green(targets, sources),
-                       green(sources, targets).transpose(2, 3, 0, 1), atol=1e-15)
+                       green(sources, targets).transpose(1, 0, 3, 2), atol=1e-15)
 
 
 def test_far_neighbours_and_a_far_wall_reproduce_the_free_swimmer_to_1e_6(culicoides):
@@ -164,3 +170,109 @@ def test_contact_with_a_neighbour_or_the_wall_is_refused_with_the_gap_and_the_mi
     with pytest.raises(ContactError, match="swimmer 0 comes within .* of the wall"):
         Suspension([Placement(culicoides, 0.3)],
                    wall=Wall(np.array([lowest - radius, 0, 0]), np.array([1.0, 0, 0])))
+
+
+# ---------------------------------------------------------------------------- time stepping
+def _culicoides_gait():
+    return preset("culicoides_melleus", "opposite")
+
+
+def test_far_swimmers_and_a_far_wall_move_as_the_free_swimmer_to_1e_6():
+    gait = _culicoides_gait()
+    far = 1e6
+    starts = [SwimmerStart(gait), SwimmerStart(gait, Pose(np.array([far, 0.0, 0.0]),
+                                                          np.array([1.0, 0.0, 0.0, 0.0])))]
+    run = CoupledMotion(starts, Wall(np.array([-far, 0, 0]), np.array([1.0, 0, 0])),
+                        steps_per_period=8).run(1.0)
+    _, poses, _ = integrate(make_solver(gait), 2 * math.pi, 8)  # Magnus, a solve per stage
+    travel = np.linalg.norm(poses[-1].x)
+    for k, offset in enumerate((0.0, far)):
+        end = run.positions[k][-1] - np.array([offset, 0.0, 0.0])
+        assert np.abs(end - poses[-1].x).max() < 1e-6 * travel
+        assert np.abs(run.quaternions[k][-1] - poses[-1].q).max() < 1e-6
+    assert run.error < 1e-4 * travel and run.closest > 0.9 * far
+
+
+def test_coupling_once_per_step_agrees_with_every_stage_within_its_error_estimate():
+    gait = _culicoides_gait()
+    L = make_solver(gait).length0
+    starts = [SwimmerStart(gait),
+              SwimmerStart(gait, Pose(np.array([0.3 * L, 0, 0]), np.array([1.0, 0, 0, 0])),
+                           phase=1.0)]
+    wall = Wall(np.array([-0.1 * L, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    step = CoupledMotion(starts, wall, steps_per_period=8, coupling="step").run(1.0)
+    stage = CoupledMotion(starts, wall, steps_per_period=8, coupling="stage").run(1.0)
+    free = CoupledMotion(starts[:1], steps_per_period=8).run(1.0)
+    for k in range(2):
+        gap = np.abs(step.positions[k][-1] - stage.positions[k][-1]).max()
+        assert gap <= step.error + stage.error
+    # the wall and the neighbour do change the motion, by far more than the estimates
+    assert np.abs(step.positions[0][-1] - free.positions[0][-1]).max() > 100 * step.error
+    assert step.solves < stage.solves
+
+
+def test_coupled_motion_refuses_bad_settings_a_head_and_a_start_in_contact():
+    gait = _culicoides_gait()
+    with pytest.raises(SuperhelixError, match="steps_per_period = 5: allowed an even integer"):
+        CoupledMotion([SwimmerStart(gait)], steps_per_period=5)
+    with pytest.raises(SuperhelixError, match="coupling = 'often': allowed 'step' or 'stage'"):
+        CoupledMotion([SwimmerStart(gait)], coupling="often")
+    with pytest.raises(SuperhelixError, match="with a head are not modelled yet"):
+        CoupledMotion([SwimmerStart(gait.replace(head=Head(2.0)))])
+    with pytest.raises(SuperhelixError, match=r"periods = 0.01: allowed 0.25 to 25000 at 8"):
+        CoupledMotion([SwimmerStart(gait)]).run(0.01)
+    touching = [SwimmerStart(gait), SwimmerStart(gait)]  # the same place
+    with pytest.raises(ContactError, match="swimmers 0 and 1 come within 0"):
+        CoupledMotion(touching).run(1.0)
+
+
+def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path, capsys):
+    from superhelix_ros import cli
+
+    code = cli.main(["interact", "--species", "culicoides_melleus", "--count", "2",
+                     "--spacing", "160", "--wall-distance", "80", "--periods", "0.5",
+                     "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    data = json.loads(out)
+    assert len(data["swimmers"]) == 2 and data["wall"]["normal"] == [1.0, 0.0, 0.0]
+    first, second = data["swimmers"]
+    assert first["start"] == [0.0, 0.0, 0.0] and second["start"] == [160.0, 0.0, 0.0]
+    assert first["U_mean"][2] < 0 and data["accuracy"]["converged"]
+    assert 0 < data["error"] < 1e-3 and data["closest"] < 80
+    layout = tmp_path / "pair.yaml"
+    layout.write_text("swimmers:\n  - species: tenebrio_molitor\n    chirality: same\n"
+                      "  - species: culicoides_melleus\n    position: [900, 0, 0]\n"
+                      "    orientation: [0.7071067811865476, 0.7071067811865476, 0, 0]\n"
+                      "    phase: 1.5\nwall: {point: [0, -300, 0], normal: [0, 1, 0]}\n")
+    assert cli.main(["interact", "--config", str(layout), "--periods", "0.25"]) == 0
+    out = capsys.readouterr().out
+    assert "swimmer 1" in out and "wall through (0, -300, 0) normal (0, 1, 0)" in out
+    assert "accuracy     end positions to" in out
+    bad = {
+        "swimmers: []\n": "allowed a list of 1 to 16 swimmers",
+        "swimmers:\n  - species: culicoides_melleus\n    phase: .nan\n":
+            r"swimmers\[0\].phase = nan is out of range",
+        "swimmers:\n  - species: culicoides_melleus\n    orientation: [1, 1, 0, 0]\n":
+            "allowed a unit quaternion",
+        "swimmers:\n  - R: 7\n": r"swimmers\[0\]: without species give the whole gait",
+        "swimmers:\n  - species: culicoides_melleus\n    colour: red\n":
+            r"swimmers\[0\]: unknown key colour",
+        "swimmers:\n  - species: culicoides_melleus\nwall: {point: [0, 0, 0]}\n":
+            "allowed a mapping with point and normal",
+        "swimmers: [\n": "malformed layout",
+    }
+    for text, message in bad.items():
+        layout.write_text(text)
+        assert cli.main(["interact", "--config", str(layout)]) == 2
+        err = capsys.readouterr().err
+        assert re.search(message, err) and len(err.strip().splitlines()) == 1, (text, err)
+    for args, message in (
+            (["--count", "3"], "--count = 3 needs --spacing"),
+            (["--count", "17", "--spacing", "100"], "--count = 17: allowed 1 to 16"),
+            (["--count", "2", "--spacing", "0.1"], "swimmers 0 and 1 come within"),
+            (["--wall-distance", "-5"], "--wall-distance = -5.0 is out of range: allowed 0 to"),
+            (["--config", str(layout), "--count", "2"], "--config gives the whole layout")):
+        assert cli.main(["interact", "--species", "culicoides_melleus", *args]) == 2
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1, (args, err)

@@ -36,7 +36,7 @@ from scipy.sparse.linalg import LinearOperator, gmres
 
 from .errors import SuperhelixError
 from .filament import FilamentSolver, Solution, rigid_modes
-from .wall import Wall, blake_image, rotated, stokeslet
+from .wall import Wall, blake_image, rotated, stokeslet, wall_green
 
 __all__ = ["Placement", "PhaseResponse", "CoupledResult", "Suspension", "ContactError",
            "MIN_GAP_RADII", "dipole_flow"]
@@ -99,6 +99,15 @@ class PhaseResponse:
         self.mode_forces = forces[:, :, :6]
         self.free_force = forces[:, :, 6]
         self.size = 3 * self.snap.X.shape[0]
+        self._alone: np.ndarray | None = None
+
+    @property
+    def alone(self) -> np.ndarray:
+        """The twist (U, Ω) of this swimmer alone in unbounded fluid, force- and
+        torque-free."""
+        if self._alone is None:
+            self._alone = np.linalg.solve(self.resist, self.rhs)
+        return self._alone
 
 
 class _Member:
@@ -156,22 +165,32 @@ class Suspension:
         self.members = [_Member(p, responses(p.solver, p.t)) for p in placements]
         self.wall = wall
         self._check_gaps()
-        self.coupling = [[self._block(i, j) for j in range(len(self.members))]
-                         for i in range(len(self.members))]
+        n = len(self.members)
+        #: K_ij kernels (3, 3, Q_i, Q_j), body components, or None
+        self.coupling: list[list[np.ndarray | None]] = [[None] * n for _ in range(n)]
+        for i in range(n):
+            for j in range(i, n):
+                self._blocks(i, j)
 
     def _check_gaps(self) -> None:
         members = self.members
+        #: the smallest distance between two filaments or a filament and the wall (inf alone)
+        self.closest = math.inf
         for i, m in enumerate(members):
             radius = m.solver.curve.radius
             if self.wall is not None:
                 height = float(self.wall.height(m.lab).min())
+                self.closest = min(self.closest, height)
                 if height < MIN_GAP_RADII * radius:
+                    where = (f"comes within {height:.3g} of the wall" if height >= 0 else
+                             f"crosses the wall (a point {-height:.3g} behind it)")
                     raise ContactError(
-                        f"swimmer {i} comes within {height:.3g} of the wall: allowed >= "
+                        f"swimmer {i} {where}: allowed >= "
                         f"{MIN_GAP_RADII:g} filament radii = {MIN_GAP_RADII * radius:.3g} "
                         "(contact is outside the model)")
             for j in range(i + 1, len(members)):
                 gap = _closest(m.lab, members[j].lab)
+                self.closest = min(self.closest, gap)
                 least = MIN_GAP_RADII * max(radius, members[j].solver.curve.radius)
                 if gap < least:
                     raise ContactError(
@@ -179,29 +198,37 @@ class Suspension:
                         f">= {MIN_GAP_RADII:g} filament radii = {least:.3g} (contact is "
                         "outside the model)")
 
-    def _block(self, i: int, j: int) -> np.ndarray | None:
-        """``K_ij`` (3Q_i × 3Q_j, rows (node, component) in body i, columns in body j, the
-        source weights included), or None when there is nothing (j = i without a wall)."""
+    def _blocks(self, i: int, j: int) -> None:
+        """The kernels of ``K_ij`` and ``K_ji`` (i <= j), component-major (3, 3, Q_i, Q_j) in
+        the body frames (the source weights are applied with the forces), from one
+        evaluation: Stokes flow is reciprocal, ``G(x, y) = G(y, x)ᵀ``, so ``K_ji`` is a
+        transposed view. Nothing when i = j without a wall."""
         a, b = self.members[i], self.members[j]
-        G = blake_image(a.lab, b.lab, self.wall) if self.wall is not None else None
+        if self.wall is not None:
+            G = wall_green(a.lab, b.lab, self.wall, i != j, a.rotation, b.rotation)
+        elif i != j:
+            G = rotated(stokeslet(a.lab, b.lab), a.rotation, b.rotation)
+        else:
+            return
+        self.coupling[i][j] = G
         if i != j:
-            G = stokeslet(a.lab, b.lab) if G is None else G + stokeslet(a.lab, b.lab)
-        if G is None:
-            return None
-        G = rotated(G, a.rotation, b.rotation) * b.snap.w[None, None, :, None]
-        return G.reshape(a.size, b.size)
+            self.coupling[j][i] = G.transpose(1, 0, 3, 2)
 
     def flows(self, forces: Sequence[np.ndarray]) -> list[np.ndarray]:
         """The ambient flow ``u_i`` (Q_i, 3; body i components) of the force densities
         ``forces`` (fluid on filament j, body j components) of the other swimmers and the
-        wall images."""
+        wall images: ``u_i = -(1/8π) Σ_j K_ij f_j``."""
+        loads = [(m.snap.w[:, None] * f) for m, f in zip(self.members, forces, strict=True)]
         out = []
         for i, m in enumerate(self.members):
-            u = np.zeros(m.size)
-            for j, f in enumerate(forces):
-                if self.coupling[i][j] is not None:
-                    u -= self.coupling[i][j] @ f.reshape(-1) / (8.0 * math.pi)
-            out.append(u.reshape(-1, 3))
+            u = np.zeros((3, m.size // 3))
+            for j, load in enumerate(loads):
+                G = self.coupling[i][j]
+                if G is not None:
+                    for c in range(3):
+                        for d in range(3):
+                            u[c] += G[c, d] @ load[:, d]
+            out.append(u.T / (-8.0 * math.pi))
         return out
 
     def _split(self, vector: np.ndarray) -> list[np.ndarray]:
@@ -263,7 +290,8 @@ class Suspension:
             system[rows, rows] += A
             for j, (_, _, interp) in enumerate(maps):
                 if self.coupling[i][j] is not None:
-                    system[rows, edges[j]:edges[j + 1]] += proj @ self.coupling[i][j] @ interp
+                    K = _node_major(self.coupling[i][j] * self.members[j].snap.w)
+                    system[rows, edges[j]:edges[j + 1]] += proj @ K @ interp
         return system, [(proj, interp) for _, proj, interp in maps], edges
 
     def solve_direct(self) -> CoupledResult:
@@ -315,7 +343,7 @@ class Suspension:
             if self.wall is not None:
                 G = G + blake_image(points, m.lab, self.wall)
             lab_force = (sol.f @ m.rotation.T) * m.snap.w[:, None]
-            u -= np.einsum("pasb,sb->pa", G, lab_force) / (8.0 * math.pi)
+            u -= np.einsum("abps,sb->pa", G, lab_force) / (8.0 * math.pi)
         return u
 
     def force_dipole(self, i: int, result: CoupledResult) -> tuple[np.ndarray, np.ndarray]:
@@ -341,6 +369,13 @@ def dipole_flow(points: np.ndarray, centre: np.ndarray, moment: np.ndarray) -> n
            - eye[None, None, :, :] * r[:, :, None, None]) / n[:, None, None, None] ** 3
           + 3 * np.einsum("pi,pj,pk->pijk", r, r, r) / n[:, None, None, None] ** 5)
     return -np.einsum("pijk,jk->pi", dG, moment) / (8.0 * math.pi)
+
+
+def _node_major(G: np.ndarray) -> np.ndarray:
+    """A component-major kernel (3, 3, P, S) as the matrix (3P × 3S) with rows (p, a) and
+    columns (s, b)."""
+    P, S = G.shape[2], G.shape[3]
+    return G.transpose(2, 0, 3, 1).reshape(3 * P, 3 * S)
 
 
 def _closest(a: np.ndarray, b: np.ndarray) -> float:

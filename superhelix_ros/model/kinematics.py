@@ -10,7 +10,7 @@ an exact exponential, so orientations stay orthonormal to round-off.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +24,9 @@ __all__ = [
     "se3_exp",
     "twist_bracket",
     "magnus_step",
+    "GAUSS",
     "rkmk_step",
+    "rkmk_steps",
     "screw_mean_velocity",
     "rotation_z",
     "cross",
@@ -152,6 +154,8 @@ def twist_bracket(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 _G1 = 0.5 - math.sqrt(3) / 6
 _G2 = 0.5 + math.sqrt(3) / 6
+#: The two Gauss points of a step, as fractions of it (where :func:`magnus_step` evaluates).
+GAUSS = (_G1, _G2)
 
 
 def magnus_step(pose: Pose, twist: Callable[[float], np.ndarray], t: float, dt: float) -> Pose:
@@ -167,22 +171,33 @@ def magnus_step(pose: Pose, twist: Callable[[float], np.ndarray], t: float, dt: 
 def rkmk_step(pose: Pose, twist: Callable[[float, Pose], np.ndarray], t: float, dt: float
               ) -> Pose:
     """One fourth-order Runge–Kutta–Munthe-Kaas step of ``dg/dt = g ξ^(t, g)`` when the twist
-    depends on the pose too (a load given in the lab frame): the classical RK4 stages in the
-    Lie algebra for ``g = g₀ exp(u)``, whose ``u' = dexp⁻¹₋ᵤ(ξ)`` for this right-hand
-    (body-twist) form, each stage corrected by ``k + [u, k]/2 + [u, [u, k]]/12`` (the same
-    bracket sign as :func:`magnus_step`); four evaluations of ``twist``."""
-    def stage(u: np.ndarray, tau: float) -> np.ndarray:
-        dx, dq = se3_exp(u)
-        k = dt * twist(tau, pose.compose(dx, dq))
+    depends on the pose too (a load given in the lab frame): :func:`rkmk_steps` for one
+    pose; four evaluations of ``twist``."""
+    return rkmk_steps([pose], lambda tau, poses: [twist(tau, poses[0])], t, dt)[0]
+
+
+def rkmk_steps(poses: Sequence[Pose], twists: Callable[[float, list[Pose]], Sequence[np.ndarray]],
+               t: float, dt: float) -> list[Pose]:
+    """One fourth-order Runge–Kutta–Munthe-Kaas step of several bodies whose twists depend
+    on all their poses together (``twists(t, poses)``: swimmers coupled through the fluid):
+    the classical RK4 stages in the Lie algebra for each ``g = g₀ exp(u)``, whose
+    ``u' = dexp⁻¹₋ᵤ(ξ)`` for this right-hand (body-twist) form, each stage corrected by
+    ``k + [u, k]/2 + [u, [u, k]]/12`` (the same bracket sign as :func:`magnus_step`); four
+    evaluations of ``twists``."""
+    def corrected(u: np.ndarray, k: np.ndarray) -> np.ndarray:
         b = twist_bracket(u, k)
         return k + 0.5 * b + twist_bracket(u, b) / 12.0
 
-    k1 = dt * twist(t, pose)
-    k2 = stage(0.5 * k1, t + 0.5 * dt)
-    k3 = stage(0.5 * k2, t + 0.5 * dt)
+    def stage(us: list[np.ndarray], tau: float) -> list[np.ndarray]:
+        moved = [pose.compose(*se3_exp(u)) for pose, u in zip(poses, us, strict=True)]
+        return [corrected(u, dt * xi) for u, xi in zip(us, twists(tau, moved), strict=True)]
+
+    k1 = [dt * np.asarray(xi, float) for xi in twists(t, list(poses))]
+    k2 = stage([0.5 * k for k in k1], t + 0.5 * dt)
+    k3 = stage([0.5 * k for k in k2], t + 0.5 * dt)
     k4 = stage(k3, t + dt)
-    dx, dq = se3_exp((k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0)
-    return pose.compose(dx, dq)
+    return [pose.compose(*se3_exp((a + 2.0 * b + 2.0 * c + d) / 6.0))
+            for pose, a, b, c, d in zip(poses, k1, k2, k3, k4, strict=True)]
 
 
 def screw_mean_velocity(rotation: np.ndarray, displacement: np.ndarray, period: float,

@@ -35,6 +35,7 @@ __all__ = [
     "period_means",
     "signals_of",
     "integrate",
+    "body_twist",
     "SwimmerState",
     "Swimmer",
     "PERIOD",
@@ -219,6 +220,15 @@ def integrate(solver: FilamentSolver, t_end: float, steps: int,
     return np.array(times), poses, np.array(twists)
 
 
+def body_twist(xi0: np.ndarray, kc: float, t: float) -> np.ndarray:
+    """The body twist from the twist ``xi0`` in the frame co-rotating with the major wave
+    (the c = 0 frame, docs/model.md §2): ``(R_z(-Kct) U₀, R_z(-Kct) Ω₀ + Kc ẑ)``."""
+    if kc == 0.0:
+        return xi0
+    rot = rotation_z(-kc * t)
+    return np.concatenate([rot @ xi0[:3], rot @ xi0[3:] + np.array([0.0, 0.0, kc])])
+
+
 @dataclass(frozen=True)
 class SwimmerState:
     """Real-time state: simulation time (dimensionless) and the lab pose of the body frame."""
@@ -293,10 +303,7 @@ class Swimmer:
                                          both[6:].reshape(6, 6))
         else:
             xi = self._twist0(t)
-        if self._kc == 0.0:
-            return xi
-        rot = rotation_z(-self._kc * t)
-        return np.concatenate([rot @ xi[:3], rot @ xi[3:] + np.array([0.0, 0.0, self._kc])])
+        return body_twist(xi, self._kc, t)
 
     @staticmethod
     def _no_mobility(t: float) -> np.ndarray:

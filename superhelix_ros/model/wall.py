@@ -2,10 +2,10 @@
 Stokeslet and Blake's image system for a no-slip plane wall.
 
 Both are written for the scaling of the SBT solver, ``8π μ u(x) = G(x, y) F`` with μ = 1: the
-velocity at x of a point force F on the fluid at y. The free-space kernel is
-``G = I/r + r rᵀ/r³`` (r = x - y). Blake (1971) adds, for a wall through ``point`` with unit
-normal ``n`` and the source at height h = (y - point)·n > 0, the images at
-``Y = y - 2 h n`` (R = x - Y): in wall coordinates (n = e₃)
+velocity at x of a point force F on the fluid at y; kernels are component-major, (3, 3, P, S).
+The free-space kernel is ``G = I/r + r rᵀ/r³`` (r = x - y). Blake (1971) adds, for a wall
+through ``point`` with unit normal ``n`` and the source at height h = (y - point)·n > 0, the
+images at ``Y = y - 2 h n`` (R = x - Y): in wall coordinates (n = e₃)
 
     G_ij = (δ_ij/r + r_i r_j/r³) - (δ_ij/R + R_i R_j/R³)
            + 2h D_jk ∂/∂R_k [h R_i/R³ - (δ_i3/R + R_i R_3/R³)],   D = diag(1, 1, -1),
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Wall", "stokeslet", "blake_image", "rotated"]
+__all__ = ["Wall", "stokeslet", "blake_image", "wall_green", "rotated"]
 
 
 @dataclass(frozen=True)
@@ -55,66 +55,88 @@ class Wall:
 
 
 def _rotate(G: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
-    """``leftᵀ G right`` on the component indices of G (P, 3, S, 3)."""
-    P, _, S, _ = G.shape
-    G = np.matmul(left.T, G.reshape(P, 3, S * 3)).reshape(P * 3, S, 3)
-    return np.matmul(G, right).reshape(P, 3, S, 3)
+    """``leftᵀ G right`` on the component axes of G (3, 3, ...): one 9 × 9 product,
+    ``G'_ab = Σ_cd left_ca right_db G_cd``."""
+    return (np.kron(left.T, right.T) @ G.reshape(9, -1)).reshape(G.shape)
 
 
 def rotated(G: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
-    """A kernel (P, 3, S, 3) in other components: ``leftᵀ G right`` (target components by
+    """A kernel (3, 3, ...) in other components: ``leftᵀ G right`` (target components by
     ``left``, source components by ``right``; e.g. lab → body frames)."""
     return _rotate(G, np.asarray(left, float), np.asarray(right, float))
 
 
-def _outer(r: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """``r_a r_b scale`` laid out (P, 3, S, 3) from r (P, S, 3) and scale (P, S)."""
-    return r.transpose(0, 2, 1)[:, :, :, None] * (r * scale[..., None])[:, None, :, :]
-
-
-def _diagonal(G: np.ndarray, value: np.ndarray) -> None:
-    """Add ``δ_ab value`` (value (P, S)) to G (P, 3, S, 3) in place."""
-    for a in range(3):
-        G[:, a, :, a] += value
+def _separations(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``x_p - y_s`` as (3, ..., P, S) of targets (..., P, 3) and sources (..., S, 3)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    return np.moveaxis(x, -1, 0)[..., :, None] - np.moveaxis(y, -1, 0)[..., None, :]
 
 
 def stokeslet(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``G(x_i, y_j) = I/r + r rᵀ/r³`` for targets x (P, 3) and sources y (S, 3), shape
-    (P, 3, S, 3) (r = 0 pairs must not occur)."""
-    r = np.asarray(x, float)[:, None, :] - np.asarray(y, float)[None, :, :]
-    inv = 1.0 / np.sqrt(np.einsum("psa,psa->ps", r, r))
-    G = _outer(r, inv**3)
-    _diagonal(G, inv)
+    """``G(x_p, y_s) = I/r + r rᵀ/r³`` for targets x (..., P, 3) and sources y (..., S, 3)
+    (leading axes: batches of pairs of point sets), component-major: shape (3, 3, ..., P, S)
+    (r = 0 pairs must not occur)."""
+    r = _separations(x, y)
+    inv = 1.0 / np.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2)
+    scaled = r * inv**3
+    G = np.empty((3, 3) + inv.shape)
+    for a in range(3):
+        for b in range(a, 3):
+            np.multiply(r[a], scaled[b], out=G[a, b])
+            if a == b:
+                G[a, a] += inv
+            else:
+                G[b, a] = G[a, b]
     return G
 
 
 def blake_image(x: np.ndarray, y: np.ndarray, wall: Wall) -> np.ndarray:
     """The image part of Blake's tensor (the free-space Stokeslet excluded) for targets x
-    (P, 3) and sources y (S, 3) in the fluid, shape (P, 3, S, 3), lab components: the flow
-    that, added to :func:`stokeslet`, vanishes on ``wall``.
+    (..., P, 3) and sources y (..., S, 3) in the fluid, shape (3, 3, ..., P, S) like
+    :func:`stokeslet`, lab components: the flow that, added to the Stokeslet, vanishes on
+    ``wall``."""
+    return wall_green(x, y, wall, False, np.eye(3), np.eye(3))
 
-    With g = h - R₃ the derivative in the module docstring is
-    ``∂_j φ_i = g (δ_ij/R³ - 3 R_i R_j/R⁵) + (δ_i3 R_j - δ_j3 R_i)/R³``, and D is diagonal, so
-    ``G_ij = -(δ_ij/R + R_i R_j/R³) + 2 h D_jj ∂_j φ_i``."""
+
+def wall_green(x: np.ndarray, y: np.ndarray, wall: Wall, free: bool, left: np.ndarray,
+               right: np.ndarray) -> np.ndarray:
+    """The kernel beside ``wall`` (its image system, plus the Stokeslet when ``free``) in
+    target components ``left``ᵀ and source components ``right`` (frames given by their lab
+    axes, e.g. two bodies' rotations): computed in wall coordinates and turned once."""
     B = wall.basis
     xw = (np.asarray(x, float) - wall.point) @ B.T
     yw = (np.asarray(y, float) - wall.point) @ B.T
-    h = yw[:, 2][None, :]
-    R = xw[:, None, :] - (yw * np.array([1.0, 1.0, -1.0]))[None, :, :]  # (P, S, 3)
-    inv = 1.0 / np.sqrt(np.einsum("psa,psa->ps", R, R))
+    G = _image(xw, yw)
+    if free:
+        G += stokeslet(xw, yw)
+    return _rotate(G, B @ np.asarray(left, float), B @ np.asarray(right, float))
+
+
+def _image(xw: np.ndarray, yw: np.ndarray) -> np.ndarray:
+    """The image system in wall coordinates (the wall z = 0, the fluid z > 0).
+
+    With g = h - R₃ the derivative in the module docstring is
+    ``∂_j φ_i = g (δ_ij/R³ - 3 R_i R_j/R⁵) + (δ_i3 R_j - δ_j3 R_i)/R³``, and D is diagonal, so
+    ``G_ij = R_i R_j c_j + δ_ij d_j + 2h/R³ (δ_i3 R_j (j ≠ 3) + δ_j3 R_i (i ≠ 3))`` with
+    ``c_j = -1/R³ ∓ 6 h g/R⁵`` and ``d_j = -1/R ± 2 h g/R³`` (upper signs for j = 1, 2, lower
+    for j = 3)."""
+    h = yw[..., 2][..., None, :]
+    R = _separations(xw, yw * np.array([1.0, 1.0, -1.0]))  # from the image points
+    inv = 1.0 / np.sqrt(R[0] ** 2 + R[1] ** 2 + R[2] ** 2)
     inv3 = inv**3
-    two_h = 2.0 * h
-    g = h - R[..., 2]
-    # R_i R_j (-1/R³ - 2h D_j 3 g/R⁵): D_j = +1 for j = 1, 2 and -1 for j = 3
-    coeff = -inv3 - two_h * 3.0 * g * inv3 * inv**2
-    G = _outer(R, coeff)
-    G[:, :, :, 2] += 2.0 * _outer(R, two_h * 3.0 * g * inv3 * inv**2)[:, :, :, 2]
-    diag = -inv + two_h * g * inv3
-    _diagonal(G, diag)
-    G[:, 2, :, 2] -= 2.0 * two_h * g * inv3
-    # (δ_i3 R_j - δ_j3 R_i)/R³ times 2h D_j
-    cross = two_h * inv3
+    hg = 2.0 * h * (h - R[2]) * inv3  # 2 h g / R³
+    doublet = 3.0 * hg * inv**2  # 6 h g / R⁵
+    across = 2.0 * h * inv3
+    Rc = (R[0] * (-inv3 - doublet), R[1] * (-inv3 - doublet), R[2] * (doublet - inv3))
+    G = np.empty((3, 3) + inv.shape)
+    for a in range(3):
+        for b in range(3):
+            np.multiply(R[a], Rc[b], out=G[a, b])
+    G[0, 0] += hg - inv
+    G[1, 1] += hg - inv
+    G[2, 2] -= hg + inv
     for j in range(2):
-        G[:, 2, :, j] += cross * R[..., j]
-        G[:, j, :, 2] += cross * R[..., j]  # -δ_j3 R_i with D_3 = -1
-    return _rotate(G, B, B)
+        term = across * R[j]
+        G[2, j] += term
+        G[j, 2] += term
+    return G

@@ -1,0 +1,149 @@
+"""Where several swimmers start, for ``superhelix interact`` (docs/model.md §9): side by side
+from the command line, or any layout from a YAML file. Bad input raises SuperhelixError with
+one line naming the value and what is allowed.
+
+A layout file::
+
+    swimmers:                       # one entry per swimmer, 1 to MAX_SWIMMERS
+      - species: culicoides_melleus # or the gait fields R, K, r, N, a (all five)
+        chirality: opposite         # same or opposite (default opposite)
+        position: [0, 0, 0]         # body origin, model lengths (default the origin)
+        orientation: [1, 0, 0, 0]   # unit quaternion w, x, y, z (default the identity)
+        phase: 0.0                  # start phase, rad (default 0)
+    wall:                           # optional: a no-slip plane
+      point: [-100, 0, 0]
+      normal: [1, 0, 0]             # into the fluid
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .model import GAIT_FIELDS, Chirality, SuperhelixError, gait_from
+from .model.gait import Gait
+from .model.interaction import SwimmerStart
+from .model.kinematics import Pose
+from .model.wall import Wall
+
+__all__ = ["MAX_SWIMMERS", "MAX_EXTENT", "side_by_side", "load_layout"]
+
+#: Most swimmers in one run.
+MAX_SWIMMERS = 16
+#: Largest coordinate, spacing or wall distance (model lengths).
+MAX_EXTENT = 1e7
+_SWIMMER_KEYS = {"species", "chirality", "position", "orientation", "phase", *GAIT_FIELDS}
+
+
+def _number(name: str, value: Any, lo: float, hi: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SuperhelixError(f"{name} = {value!r} is not a number: allowed {lo:g} to {hi:g}")
+    value = float(value)
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise SuperhelixError(f"{name} = {value!r} is out of range: allowed {lo:g} to {hi:g}")
+    return value
+
+
+def _vector(name: str, value: Any, size: int = 3) -> np.ndarray:
+    if not isinstance(value, list | tuple) or len(value) != size:
+        raise SuperhelixError(f"{name} = {value!r}: allowed a list of {size} numbers")
+    return np.array([_number(f"{name}[{k}]", v, -MAX_EXTENT, MAX_EXTENT)
+                     for k, v in enumerate(value)])
+
+
+def side_by_side(gait: Gait, count: int, spacing: float, wall_distance: float | None
+                 ) -> tuple[list[SwimmerStart], Wall | None]:
+    """``count`` copies of ``gait`` along x at ``spacing`` (swimmer k at x = k·spacing),
+    their axes along z, in phase; with ``wall_distance`` H the plane x = -H, normal +x."""
+    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_SWIMMERS:
+        raise SuperhelixError(f"--count = {count!r}: allowed 1 to {MAX_SWIMMERS}")
+    if count > 1 and spacing is None:
+        raise SuperhelixError(f"--count = {count} needs --spacing (model lengths)")
+    d = 0.0 if spacing is None else _number("--spacing", spacing, 0.0, MAX_EXTENT)
+    if count > 1 and d <= 0:
+        raise SuperhelixError(f"--spacing = {d!r}: allowed a positive distance, up to "
+                              f"{MAX_EXTENT:g} model lengths")
+    starts = [SwimmerStart(gait, Pose(np.array([k * d, 0.0, 0.0]),
+                                      np.array([1.0, 0.0, 0.0, 0.0])))
+              for k in range(count)]
+    wall = None
+    if wall_distance is not None:
+        h = _number("--wall-distance", wall_distance, 0.0, MAX_EXTENT)
+        if h <= 0:
+            raise SuperhelixError(f"--wall-distance = {h!r}: allowed a positive distance")
+        wall = Wall(np.array([-h, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    return starts, wall
+
+
+def _swimmer(k: int, entry: Any) -> SwimmerStart:
+    where = f"swimmers[{k}]"
+    if not isinstance(entry, dict):
+        raise SuperhelixError(f"{where} = {entry!r}: allowed a mapping with species or the "
+                              "gait fields, position, orientation, phase")
+    unknown = sorted(set(map(str, entry)) - _SWIMMER_KEYS)
+    if unknown:
+        raise SuperhelixError(f"{where}: unknown key {', '.join(unknown)}: allowed "
+                              f"{', '.join(sorted(_SWIMMER_KEYS))}")
+    fields = {name: _number(f"{where}.{name}", entry[name], -math.inf, math.inf)
+              for name in GAIT_FIELDS if name in entry}
+    species = entry.get("species")
+    if species is not None and not isinstance(species, str):
+        raise SuperhelixError(f"{where}.species = {species!r}: allowed a species name")
+    missing = Gait.missing_fields(fields) if species is None else []
+    if missing:
+        raise SuperhelixError(f"{where}: without species give the whole gait: missing "
+                              f"{', '.join(missing)}")
+    try:
+        chirality = Chirality.parse(entry.get("chirality", "opposite"))
+        gait = gait_from(species, chirality, **fields)
+    except (SuperhelixError, ValueError, TypeError) as err:
+        raise SuperhelixError(f"{where}: {err}") from None
+    position = _vector(f"{where}.position", entry.get("position", [0.0, 0.0, 0.0]))
+    q = _vector(f"{where}.orientation", entry.get("orientation", [1.0, 0.0, 0.0, 0.0]), 4)
+    norm = float(np.linalg.norm(q))
+    if not abs(norm - 1.0) <= 1e-6:
+        raise SuperhelixError(f"{where}.orientation = {q.tolist()} has norm {norm:.6g}: "
+                              "allowed a unit quaternion (w, x, y, z)")
+    phase = _number(f"{where}.phase", entry.get("phase", 0.0), -1e6, 1e6)
+    return SwimmerStart(gait, Pose(position, q / norm), phase)
+
+
+def load_layout(path: str | Path) -> tuple[list[SwimmerStart], Wall | None]:
+    """The swimmers and the wall of a layout file (module docstring)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise SuperhelixError(f"cannot read the layout {path}: {reason}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise SuperhelixError(f"malformed layout {path}: {str(err).splitlines()[0]}") from None
+    if not isinstance(data, dict) or "swimmers" not in data:
+        raise SuperhelixError(f"layout {path}: allowed a mapping with a list 'swimmers' and an "
+                              "optional 'wall'")
+    unknown = sorted(set(map(str, data)) - {"swimmers", "wall"})
+    if unknown:
+        raise SuperhelixError(f"layout {path}: unknown key {', '.join(unknown)}: allowed "
+                              "swimmers, wall")
+    entries = data["swimmers"]
+    if not isinstance(entries, list) or not 1 <= len(entries) <= MAX_SWIMMERS:
+        raise SuperhelixError(f"layout {path}: swimmers = {entries!r:.60}: allowed a list of 1 "
+                              f"to {MAX_SWIMMERS} swimmers")
+    starts = [_swimmer(k, e) for k, e in enumerate(entries)]
+    wall = None
+    if data.get("wall") is not None:
+        spec = data["wall"]
+        if not isinstance(spec, dict) or set(map(str, spec)) != {"point", "normal"}:
+            raise SuperhelixError(f"layout {path}: wall = {spec!r}: allowed a mapping with "
+                                  "point and normal (3 numbers each)")
+        normal = _vector("wall.normal", spec["normal"])
+        if not np.linalg.norm(normal) > 0:
+            raise SuperhelixError("wall.normal = [0, 0, 0]: allowed a non-zero vector")
+        wall = Wall(_vector("wall.point", spec["point"]), normal)
+    return starts, wall

@@ -1,0 +1,251 @@
+"""Time stepping of swimmers coupled through the fluid (docs/model.md §9.4).
+
+No periodic precomputation holds once swimmers see each other or a wall: the twist of every
+swimmer depends on all poses. The poses advance together on a common fixed step
+``dt = 2π / n``, in one of two ways (:meth:`CoupledMotion.step`):
+
+* ``coupling='stage'``: fourth-order Runge–Kutta–Munthe-Kaas steps
+  (:func:`~.kinematics.rkmk_steps`), every stage a coupled solve
+  (:class:`~.coupling.Suspension`);
+* ``coupling='step'`` (the default, half the solves): a fourth-order Magnus step of each
+  swimmer, with the coupled twist at the two Gauss points of the step, the poses there
+  predicted by each swimmer's own twist (exact in the phase, on which the coupling depends
+  strongly; second order in the poses, on which it depends weakly).
+
+Every solve falls on a fixed set of phases of the period, so each swimmer's own factorised
+operator (:class:`~.coupling.PhaseResponse`) is computed once per phase and reused every
+period. The error estimate is the change of the end positions when the same run is taken with
+``n / 2`` steps, over ``2^p - 1`` (Richardson; p = 4 for 'stage', 2 for 'step', whose pose
+prediction is second order).
+
+Time is the model's (each swimmer's phase advances at rate 1; identical species beat in step),
+lengths are model lengths, the poses are those of each swimmer's body frame; with c ≠ 0 the
+solve frame is the body frame turned by ``R_z(-Kct)`` (docs/model.md §2).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .coupling import PhaseResponse, Placement, Suspension
+from .errors import SuperhelixError
+from .filament import FilamentSolver
+from .gait import Gait
+from .kinematics import GAUSS, Pose, magnus_step, rkmk_steps, rotation_z, se3_exp
+from .solvers import make_solver
+from .swimming import PERIOD, body_twist
+from .wall import Wall
+
+__all__ = ["SwimmerStart", "InteractionRun", "CoupledMotion", "MAX_CACHE_BYTES",
+           "MAX_STEPS"]
+
+#: Memory the cached phase responses may take (bytes).
+MAX_CACHE_BYTES = 2 << 30
+#: Most coupled steps one run may take (each a few coupled solves).
+MAX_STEPS = 200_000
+
+
+@dataclass(frozen=True)
+class SwimmerStart:
+    """A swimmer's gait (headless, SBT), start pose of its body frame and start phase."""
+
+    gait: Gait
+    pose: Pose = field(default_factory=Pose.identity)
+    phase: float = 0.0
+
+
+@dataclass(frozen=True)
+class InteractionRun:
+    """A coupled run: sample times, per swimmer the body origin's lab positions (times, 3) and
+    quaternions (times, 4), the mean lab velocities over the run, the error estimate of the
+    end positions (model lengths) and what it cost (coupled solves, wall seconds)."""
+
+    times: np.ndarray
+    positions: list[np.ndarray]
+    quaternions: list[np.ndarray]
+    mean_velocity: list[np.ndarray]
+    error: float
+    steps_per_period: int
+    solves: int
+    seconds: float
+    closest: float
+
+    def end_poses(self) -> list[Pose]:
+        """The last pose of every swimmer."""
+        return [Pose(p[-1].copy(), q[-1].copy()) for p, q in
+                zip(self.positions, self.quaternions, strict=True)]
+
+
+class CoupledMotion:
+    """Swimmers (:class:`SwimmerStart`) and an optional ``wall`` stepped together; see the
+    module docstring. ``steps_per_period`` (even, >= 4) sets the step; ``coupling`` how
+    often the coupled solve is taken (:meth:`step`); ``tol`` the coupled solve's relative
+    residual; ``solvers`` a solver per gait (e.g. at its certified resolution; default
+    :func:`~.solvers.make_solver`'s)."""
+
+    def __init__(self, starts: Sequence[SwimmerStart], wall: Wall | None = None,
+                 steps_per_period: int = 8, coupling: str = "step", tol: float = 1e-8,
+                 solvers: Mapping[Gait, FilamentSolver] | None = None) -> None:
+        if coupling not in ("step", "stage"):
+            raise SuperhelixError(f"coupling = {coupling!r}: allowed 'step' or 'stage'")
+        self.coupling = coupling
+        if not starts:
+            raise SuperhelixError("a coupled run needs at least one swimmer")
+        if not (isinstance(steps_per_period, int) and steps_per_period >= 4
+                and steps_per_period % 2 == 0):
+            raise SuperhelixError(f"steps_per_period = {steps_per_period!r}: allowed an even "
+                                  "integer >= 4")
+        self.starts = list(starts)
+        self.wall = wall
+        self.tol = tol
+        self.steps_per_period = steps_per_period
+        known, solvers = solvers, {}
+        for start in self.starts:
+            if start.gait.head is not None:
+                raise SuperhelixError("coupled swimmers with a head are not modelled yet: "
+                                      "allowed head_radius = 0")
+            if start.gait not in solvers:
+                given = None if known is None else known.get(start.gait)
+                solvers[start.gait] = make_solver(start.gait) if given is None else given
+        self._solvers = [solvers[s.gait] for s in self.starts]
+        self._kc = [s.gait.K * s.gait.c for s in self.starts]
+        self._cache: dict[tuple[int, float], PhaseResponse] = {}
+        self._cache_bytes = 0
+        self.solves = 0
+        self.closest = math.inf
+        self._delta: list[np.ndarray] | None = None
+
+    # ------------------------------------------------------------------ the coupled twist
+    def _response(self, solver, phase: float) -> PhaseResponse:
+        """The phase response at ``phase`` (cached: the same phase of every period, to 1e-9,
+        is one entry)."""
+        key = (id(solver), round(phase % PERIOD, 9))
+        found = self._cache.get(key)
+        if found is None:
+            found = PhaseResponse(solver, phase % PERIOD)
+            size = _response_bytes(found)
+            if self._cache_bytes + size > MAX_CACHE_BYTES:
+                raise SuperhelixError(
+                    f"the phase responses of {len(self.starts)} swimmers at "
+                    f"{self.steps_per_period} steps per period need more than "
+                    f"{MAX_CACHE_BYTES / 2**30:.0f} GiB: allowed fewer steps_per_period or "
+                    "fewer distinct gaits and phases")
+            self._cache[key] = found
+            self._cache_bytes += size
+        return found
+
+    def alone(self, i: int, t: float) -> np.ndarray:
+        """Swimmer i's body twist at model time t as if it were alone in unbounded fluid."""
+        start, kc = self.starts[i], self._kc[i]
+        response = self._response(self._solvers[i], t + start.phase)
+        return body_twist(response.alone, kc, t + start.phase)
+
+    def coupled(self, t: float, poses: Sequence[Pose]) -> list[np.ndarray]:
+        """Every swimmer's body twist at model time t in the poses ``poses`` (their body
+        frames), from one coupled solve."""
+        placements = []
+        for start, solver, kc, pose in zip(self.starts, self._solvers, self._kc, poses,
+                                           strict=True):
+            phase = t + start.phase
+            turn = pose.rotation @ rotation_z(-kc * phase) if kc else pose.rotation
+            placements.append(Placement(solver, phase, turn, pose.x))
+        suspension = Suspension(placements, self.wall, responses=self._response)
+        self.closest = min(self.closest, suspension.closest)
+        result = suspension.solve(tol=self.tol)
+        self.solves += 1
+        return [body_twist(np.concatenate([sol.U, sol.Omega]), kc, t + start.phase)
+                for sol, kc, start in zip(result.solutions, self._kc, self.starts,
+                                          strict=True)]
+
+    def step(self, t: float, poses: Sequence[Pose], dt: float) -> list[Pose]:
+        """All poses from t to t + dt. ``coupling='stage'``: a coupled solve at every stage of
+        a Runge–Kutta–Munthe-Kaas step (four). ``'step'``: a fourth-order Magnus step of
+        every swimmer, whose twist is needed only at the two Gauss points: a coupled solve at
+        each (two), with the poses there predicted by each swimmer's own twist (exact in the
+        phase, on which the coupling depends strongly) plus the coupling correction of the
+        step before (the poses, on which it depends weakly, to second order)."""
+        if self.coupling == "stage":
+            return rkmk_steps(poses, self.coupled, t, dt)
+        g1, g2 = GAUSS
+        own = [(self.alone(i, t + g1 * dt), self.alone(i, t + g2 * dt))
+               for i in range(len(poses))]
+        delta = self._delta or [np.zeros(6)] * len(poses)
+        gauss = []
+        for g in (g1, g2):
+            # ∫ from t to t + g dt of the own twist (linear through its Gauss-point values)
+            # plus the last coupling correction
+            mid = (0.5 * g - g1) / (g2 - g1)
+            ahead = [pose.compose(*se3_exp(g * dt * ((1 - mid) * a + mid * b + d)))
+                     for pose, (a, b), d in zip(poses, own, delta, strict=True)]
+            gauss.append(self.coupled(t + g * dt, ahead))
+        self._delta = [x - b for x, (_, b) in zip(gauss[1], own, strict=True)]
+        return [magnus_step(pose, lambda tau, i=i: gauss[0][i] if tau < t + 0.5 * dt
+                            else gauss[1][i], t, dt) for i, pose in enumerate(poses)]
+
+    # ------------------------------------------------------------------ runs
+    def _steps(self, periods: float, n: int) -> int:
+        """Steps of the error estimate's run (n/2 a period): at least one; the run itself
+        takes twice as many, at most :data:`MAX_STEPS`."""
+        steps = round(periods * n / 2)
+        if not 1 <= steps <= MAX_STEPS // 2:
+            raise SuperhelixError(f"periods = {periods:g}: allowed {2 / n:g} to "
+                                  f"{MAX_STEPS / n:g} at {n} steps per period")
+        return steps
+
+    def _march(self, steps: int, n: int, samples: int,
+               progress: Callable[[int], None] | None = None
+               ) -> tuple[np.ndarray, list[list[Pose]]]:
+        dt = PERIOD / n
+        self._delta = None  # no coupling correction known before the first step
+        every = max(1, steps // max(samples, 1))
+        poses = [s.pose for s in self.starts]
+        times, track = [0.0], [list(poses)]
+        for i in range(steps):
+            poses = self.step(i * dt, poses, dt)
+            if progress is not None:
+                progress(1)
+            if (i + 1) % every == 0 or i + 1 == steps:
+                times.append((i + 1) * dt)
+                track.append(list(poses))
+        return np.array(times), track
+
+    def run(self, periods: float, samples: int = 200,
+            progress: Callable[[int, int], None] | None = None) -> InteractionRun:
+        """``periods`` beat periods (rounded to whole steps of n/2 a period), about
+        ``samples`` poses kept, and the error estimate from the same run at half the steps
+        (see the module docstring); ``progress(done, total)`` after every step of both."""
+        if not (isinstance(periods, int | float) and math.isfinite(periods) and periods > 0):
+            raise SuperhelixError(f"periods = {periods!r}: allowed a positive number")
+        started = time.perf_counter()
+        n = self.steps_per_period
+        coarse_steps = self._steps(periods, n)  # both runs span the same time
+        total = 3 * coarse_steps
+        done = [0]
+
+        def tick(k: int) -> None:
+            done[0] += k
+            if progress is not None:
+                progress(done[0], total)
+
+        times, track = self._march(2 * coarse_steps, n, samples, tick)
+        _, coarse = self._march(coarse_steps, n // 2, 1, tick)
+        end = np.array([p.x for p in track[-1]])
+        order = 4 if self.coupling == "stage" else 2
+        error = float(np.abs(end - np.array([p.x for p in coarse[-1]])).max()) / (2**order - 1)
+        positions = [np.array([poses[i].x for poses in track]) for i in range(len(self.starts))]
+        quats = [np.array([poses[i].q for poses in track]) for i in range(len(self.starts))]
+        span = times[-1]
+        mean = [(p[-1] - p[0]) / span for p in positions]
+        return InteractionRun(times, positions, quats, mean, error, n, self.solves,
+                              time.perf_counter() - started, self.closest)
+
+
+def _response_bytes(response: PhaseResponse) -> int:
+    """Memory of a cached phase response: its factorisation and node arrays (an estimate)."""
+    m = 3 * response.solver.resolution.modes
+    return 8 * (2 * m * m + 40 * response.size)
