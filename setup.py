@@ -44,7 +44,7 @@ setup(
     },
     zip_safe=True,
     entry_points={"console_scripts": [
-        "superhelix = superhelix_ros.cli:main",
+        "superhelix = superhelix_ros.ros.launch:superhelix",
         "swimmer_node = superhelix_ros.ros.launch:swimmer_node",
         "bag_recorder = superhelix_ros.ros.launch:bag_recorder",
         "bag_player = superhelix_ros.ros.launch:bag_player",

@@ -1,6 +1,6 @@
 """``python -m superhelix_ros`` runs the ``superhelix`` command line."""
 
-from superhelix_ros.cli import main
+from superhelix_ros.ros.launch import superhelix
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(superhelix())

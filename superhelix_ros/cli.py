@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .arguments import OneLineParser
 from .model import (
     GAIT_FIELDS,
     SPECIES,
@@ -47,11 +48,16 @@ from .model.record import strict_json
 from .model.resistance import gait_resistance
 from .model.species import wavelength_factor
 from .progress import ProgressBar
+from .ros.launch import DELEGATED, delegate
 
 #: What ``superhelix --help`` says first.
 DESCRIPTION = ("Superhelical flagellum swimmer: slender body theory (SBT) and resistive force "
                "theory (RFT), parametric studies, and MCAP bags of the ROS 2 node. Bad input: "
                "one line on stderr, exit 2. Model: docs/model.md.")
+#: Most local worker processes of sweep and figures (each holds a solver's matrices).
+MAX_WORKERS = 64
+#: Address schemes of a Dask scheduler.
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 #: The chirality used when none is given: the node's default, the paper's faster Culicoides.
 DEFAULT_CHIRALITY = "opposite"
 
@@ -522,11 +528,15 @@ def cmd_repair(args: argparse.Namespace) -> int:
         lost.append(f"{found.damaged_chunks} damaged chunks skipped")
     if found.orphans:
         lost.append(f"{found.orphans} messages on channels no surviving record defines")
+    if found.extra:
+        lost.append(f"{found.extra} copies of messages outside the file's index dropped")
     if found.expected is not None:
         lost.append(f"the file's summary lists {found.expected} messages: "
                     f"{max(0, found.expected - kept)} lost")
     else:
-        lost.append("no summary survives, so how many messages were lost cannot be known"
+        why = ("the summary fails its CRC" if found.summary == "damaged" else
+               "no summary survives")
+        lost.append(f"{why}, so how many messages were lost cannot be known"
                     + ("" if not found.unchunked else
                        f" ({found.unchunked} bytes are in no intact chunk)"))
     print(f"repaired {args.bag} -> {target}: {kept} messages kept ({passes}; "
@@ -561,14 +571,21 @@ def _models(text: str) -> tuple[str, ...]:
 
 
 def _scheduler(args: argparse.Namespace) -> str:
-    if args.workers is not None and args.workers < 1:
-        raise SuperhelixError(f"--workers = {args.workers} is out of range: allowed >= 1")
-    return args.scheduler or ("serial" if args.workers == 1 else "local")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise SuperhelixError(f"--workers = {args.workers} is out of range: allowed 1 to "
+                              f"{MAX_WORKERS}")
+    address = args.scheduler
+    if address not in (None, "serial", "local") and (
+            address.partition("://")[0] not in DASK_SCHEMES or not address.partition("://")[2]):
+        raise SuperhelixError(f"--scheduler {address!r}: allowed serial, local or a Dask "
+                              f"scheduler address {'|'.join(DASK_SCHEMES)}://host:port")
+    return address or ("serial" if args.workers == 1 else "local")
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``superhelix sweep``: a resumable grid of gaits into a CSV file."""
     from .studies import ResultStore, expand, parse_axis, run_sweep
+    from .studies.evaluate import check_axes
 
     if args.species:
         get_species(args.species)
@@ -581,6 +598,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                               f"but c: missing {', '.join(missing)} (or pass --species)")
     points = expand(axes, fixed, args.species, _chiralities(args.chirality),
                     _models(args.model))
+    check_axes(points, [name for name, _ in axes] + list(fixed))
     scheduler = _scheduler(args)  # bad options are refused before any file is touched
     check_tolerance(args.tol)
     store = ResultStore(args.out)
@@ -597,6 +615,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         rows = run_sweep(points, store, scheduler, args.workers, args.tol,
                          lambda done, total: bar.update(done, f"{done}/{total} points"))
+    except SuperhelixError:
+        bar.close()  # the error's line after the bar's
+        raise
     except KeyboardInterrupt:
         bar.close()
         print(f"superhelix: interrupted: {len(store.done)} of {len(points)} points are in "
@@ -646,33 +667,6 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
 
 #: Commands that are the ROS executables' own command lines (they parse their own arguments).
-DELEGATED = {"replay": ("bag_player", "republish a bag on its topics"),
-             "record": ("bag_recorder", "record topics of the ROS graph into a bag")}
-
-
-def _delegate(command: str, rest: list[str]) -> int:
-    """``replay`` and ``record`` run the ROS executables' own entry points (their --help)."""
-    prog = f"superhelix {command}"
-    if command == "replay":
-        from .ros.player import main as player_main
-
-        return player_main([prog, *rest], prog=prog)
-    from .ros.recorder import main as recorder_main
-
-    return recorder_main([prog, *rest], prog=prog)
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """argparse with the package's error form: one line ``superhelix: error: …`` (naming the
-    command whose ``--help`` explains it) and exit 2, not the whole usage block."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        """Print one line and exit 2."""
-        where = self.prog.removeprefix("superhelix").strip()
-        hint = f" (see superhelix {where} --help)" if where else " (see superhelix --help)"
-        self.exit(2, f"superhelix: error: {message}{hint}\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``superhelix``."""
     parser = OneLineParser(prog="superhelix", description=DESCRIPTION)
@@ -787,8 +781,8 @@ def build_parser() -> argparse.ArgumentParser:
     fig.add_argument("--reduced", action="store_true", help="coarse grids (a quick check)")
     fig.add_argument("--only", nargs="+", metavar="NAME", help="some figures only")
     for p in (swp, fig):
-        p.add_argument("--workers", type=int, help="local processes (default: all cores; 1: "
-                                                    "serial)")
+        p.add_argument("--workers", type=int, help=f"local processes, 1 to {MAX_WORKERS} "
+                                                    "(default: all cores; 1: serial)")
         p.add_argument("--scheduler", help="serial, local, or a Dask scheduler tcp://host:port")
     swp.set_defaults(func=cmd_sweep)
     fig.set_defaults(func=cmd_figures)
@@ -809,7 +803,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in DELEGATED:
-        return _delegate(argv[0], argv[1:])
+        return delegate(argv[0], argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     use_one_blas_thread()

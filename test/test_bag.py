@@ -523,3 +523,42 @@ def test_repair_reads_the_input_once_and_reports_what_a_plain_read_meets(tmp_pat
     target, bag, _ = repair(tmp_path / "cut.mcap")
     assert bag.warnings == plain and "ends early (no footer" in plain[0]
     assert all(p.name.endswith(".repair") for p in opened) and len(opened) == 1
+
+
+def test_repair_trusts_the_summary_only_when_its_crc_checks_and_drops_copied_chunks(
+        tmp_path, capsys):
+    """A flipped message count in the summary, a flipped leading magic, a chunk copied twice
+    (issue 13): the count is not believed, the summary is still found from the footer, and
+    the copies outside the index are dropped."""
+    import struct
+
+    from mcap.reader import make_reader
+
+    path = straight_run(tmp_path / "run.mcap", n=300, flush_interval=0.0, chunk_size=4096)
+    data = path.read_bytes()
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    count = summary.statistics.message_count
+    pos = struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]  # the footer's summary_start
+    while data[pos] != 0x0B:  # walk the summary records to the Statistics one
+        pos += 9 + struct.unpack_from("<Q", data, pos + 1)[0]
+    assert struct.unpack_from("<Q", data, pos + 9)[0] == count
+    flipped = bytearray(data)
+    flipped[pos + 9 + 2] ^= 0xFF  # the Statistics record's message_count
+    (tmp_path / "stats.mcap").write_bytes(bytes(flipped))
+    _, _, found = repair(tmp_path / "stats.mcap")
+    assert found.summary == "damaged" and found.expected is None
+    assert len(found.messages) == count
+    magic = bytearray(data)
+    magic[2] ^= 0xFF
+    (tmp_path / "magic.mcap").write_bytes(bytes(magic))
+    target, _, found = repair(tmp_path / "magic.mcap")
+    assert found.summary == "checked" and len(found.messages) == count
+    assert open_bag(target).topic_metadata("superhelix_ros")  # the metadata record kept
+    chunks = sorted(c.chunk_start_offset for c in summary.chunk_indexes)
+    copied = data[:chunks[4]] + data[chunks[3]:chunks[4]] + data[chunks[4]:]
+    (tmp_path / "copied.mcap").write_bytes(copied)
+    assert cli.main(["bag", "repair", str(tmp_path / "copied.mcap")]) == 0
+    out = capsys.readouterr().out
+    _, _, found = repair(tmp_path / "copied.mcap", output=tmp_path / "c2.mcap")
+    assert len(found.messages) == count and found.extra > 0 and not found.complete
+    assert f"{found.extra} copies of messages outside the file's index dropped" in out

@@ -161,14 +161,19 @@ def test_unwritable_bag_path_is_reported_and_the_node_keeps_publishing(graph, tm
 def test_replay_command_rejects_bad_input_with_one_line(tmp_path):
     bad = tmp_path / "bad.mcap"
     bad.write_text("nope")
-    for args in ([str(bad)], [str(tmp_path / "missing.mcap")],
-                 [str(straight_run(tmp_path / "ok.mcap", n=5)), "--rate", "0"],
-                 [str(tmp_path / "ok.mcap"), "--delay", "inf"]):
+    ok = str(straight_run(tmp_path / "ok.mcap", n=5))
+    for args, words in (([str(bad)], "not an MCAP file"), ([str(tmp_path / "missing.mcap")],
+                                                           "does not exist"),
+                        ([ok, "--rate", "0"], "allowed 0.001 to 1000"),
+                        ([ok, "--rate", "inf"], "allowed 0.001 to 1000"),
+                        ([ok, "--delay", "inf"], "--delay = inf"),
+                        (["--topics", "/nope", ok], "--topics takes every word after it")):
         out = subprocess.run([sys.executable, "-m", "superhelix_ros", "replay", *args],
                              capture_output=True, text=True, timeout=60)
         assert out.returncode == 2, out.stderr
-        assert out.stderr.strip().startswith("superhelix replay: error: ")
-        assert "Traceback" not in out.stderr
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and words in lines[0], lines
+        assert lines[0].startswith(("superhelix replay: error: ", "superhelix: error: "))
 
 
 def test_bag_path_changes_live_and_an_empty_path_finishes_the_file(graph, tmp_path):
@@ -194,6 +199,22 @@ def test_bag_path_changes_live_and_an_empty_path_finishes_the_file(graph, tmp_pa
     assert swimmer.get_parameter("bag_path").value == "" and path.read_bytes() == before
 
 
+def test_a_bag_path_under_a_regular_file_and_a_binary_params_file_are_refused(tmp_path):
+    from superhelix_ros.bag.errors import BagError
+    from superhelix_ros.bag.writer import check_new_bag
+
+    (tmp_path / "afile").write_text("notes\n")
+    with pytest.raises(BagError, match="afile is a file, not a directory"):
+        check_new_bag(tmp_path / "afile" / "x.mcap")
+    params = tmp_path / "p.yaml"
+    params.write_bytes(b"\xff\xfe bad")
+    out = subprocess.run([sys.executable, "-m", "superhelix_ros.ros.launch", "swimmer_node",
+                          "--duration", "1", "--ros-args", "--params-file", str(params)],
+                         capture_output=True, text=True, timeout=60)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 2 and len(lines) == 1 and "is not UTF-8 text" in lines[0], lines
+
+
 def test_node_started_on_an_existing_bag_exits_2_and_keeps_it(tmp_path):
     path = straight_run(tmp_path / "old.mcap", n=5)
     before = path.read_bytes()
@@ -216,14 +237,18 @@ def _catches_sigterm(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc")
-def test_sigterm_during_start_up_still_exits_0_with_a_finished_bag(tmp_path):
+@pytest.mark.parametrize("command", [
+    ["-m", "superhelix_ros.ros.launch", "swimmer_node", "--bag"],
+    ["-m", "superhelix_ros.ros.node", "--bag"],
+    ["-m", "superhelix_ros", "record", "--all"],
+], ids=["launch", "python -m node", "superhelix record"])
+def test_sigterm_during_start_up_still_exits_0_with_a_finished_bag(tmp_path, command):
     """The signal arrives while rclpy and the node are still being imported (the handlers are
-    installed first, superhelix_ros.ros.launch): the node starts, stops at once and finishes
-    its bag."""
+    installed first, superhelix_ros.ros.launch): the node or recorder starts, stops at once and
+    finishes its bag."""
     path = tmp_path / "early.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros.ros.launch", "swimmer_node",
-                             "--bag", str(path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    proc = subprocess.Popen([sys.executable, *command, str(path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 30
     while not _catches_sigterm(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.001)

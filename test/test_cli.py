@@ -96,7 +96,7 @@ def test_command_line_gait_overrides_the_preset_without_correction():
         (["simulate", "--species", "culicoides_melleus", "--R", "1e300"], "cannot be solved"),
         (["simulate", "--species", "culicoides_melleus", "--R", "1e-300"], "cannot be solved"),
         (["sweep", "--species", "culicoides_melleus", "--grid", "R=1,2", "--workers", "-1"],
-         "--workers = -1 is out of range: allowed >= 1"),
+         "--workers = -1 is out of range: allowed 1 to 64"),
         (["simulate", "--species", "lygaeus", "--force", "1,2"],
          "--force '1,2' is not three finite numbers: allowed X,Y,Z"),
         (["simulate", "--species", "lygaeus", "--force", "1,nan,0"], "--force '1,nan,0'"),
@@ -126,6 +126,18 @@ def test_command_line_gait_overrides_the_preset_without_correction():
         (["resistance", "--species", "lygaeus", "--t", "nan"], "t = nan is out of range"),
         (["resistance", "--species", "lygaeus", "--t", "1e308"],
          "allowed a finite phase, |t| <= 1e+06"),
+        (["resistance", "--species", "lygaeus", "--t", "-1e7"],  # a negative exponent value
+         "allowed a finite phase, |t| <= 1e+06"),
+        (["sweep", "--species", "culicoides_melleus", "--grid", "R=1,2", "--workers",
+          "1000000"], "--workers = 1000000 is out of range: allowed 1 to 64"),
+        (["sweep", "--species", "culicoides_melleus", "--grid", "R=1,2", "--scheduler",
+          "ftp://x"], "allowed serial, local or a Dask scheduler address"),
+        (["sweep", "--species", "culicoides_melleus", "--grid", "R=-1,2"],
+         "the sweep's R = -1.0 makes no gait (R = -1 is out of range"),
+        (["sweep", "--species", "culicoides_melleus", "--grid", "R=nan:2:3"],
+         "nan is not a finite number"),
+        (["sweep", "--species", "culicoides_melleus", "--grid", "R=7,9", "--set", "K=1e-12"],
+         "the sweep's first point (R=7.0, K=1e-12"),
     ],
 )
 def test_bad_input_exits_2_with_one_clear_line_and_no_traceback(args, words):

@@ -272,3 +272,30 @@ def test_repeated_rows_of_a_point_keep_the_tighter_result_whatever_their_order(t
         assert again.rows[tight["key"]]["tolerance"] == 1e-6
         assert again.rows[tight["key"]]["status"] == "ok"
         assert len(read_rows(path)[0]) == 1  # the file holds the one kept row
+
+
+def test_a_results_path_under_a_file_or_on_a_directory_is_one_line_before_any_work(
+        tmp_path, capsys):
+    (tmp_path / "afile").write_text("notes\n")
+    for out, words in ((tmp_path / "afile" / "x.csv", "afile is a file, not a directory"),
+                       (tmp_path, "is a directory: allowed a file path")):
+        code = cli.main(["sweep", "--species", "culicoides_melleus", "--grid", "R=7,9",
+                         "--out", str(out)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and words in err[0], err
+    assert (tmp_path / "afile").read_text() == "notes\n"
+
+
+def test_a_results_row_whose_gait_input_is_not_finite_is_skipped_as_malformed(tmp_path):
+    points = expand([parse_axis("R=1.5,2")], {"K": 0.2, "r": 0.3, "N": 2.0, "a": 0.3},
+                    models=("rft",))
+    path = tmp_path / "s.csv"
+    run_sweep(points, ResultStore(path), "serial")
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    cells = lines[1].split(",")
+    cells[header.index("R")] = "nan"
+    path.write_text("\n".join([lines[0], ",".join(cells), *lines[2:]]) + "\n")
+    store = ResultStore(path)
+    assert store.skipped == 1 and len(store.rows) == 1
+    assert all(row["R"] == 2.0 for row in store.rows.values())

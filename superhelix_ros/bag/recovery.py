@@ -22,13 +22,24 @@ from __future__ import annotations
 import io
 import mmap
 import struct
+import zlib
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from mcap.data_stream import ReadDataStream
-from mcap.reader import Summary, make_reader
-from mcap.records import Channel, Chunk, ChunkIndex, Message, Metadata, Schema, Statistics
+from mcap.reader import Summary
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Message,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+)
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 __all__ = ["MAGIC", "Recovered", "recover", "damage_warning"]
@@ -36,6 +47,7 @@ __all__ = ["MAGIC", "Recovered", "recover", "damage_warning"]
 #: The 8 bytes an MCAP file starts and ends with.
 MAGIC = b"\x89MCAP0\r\n"
 _CHUNK_OPCODE = 0x06
+_FOOTER_OPCODE = 0x02
 #: Compression names a chunk may carry (anything else is not a chunk).
 _COMPRESSIONS = (b"", b"zstd", b"lz4")
 
@@ -59,6 +71,12 @@ class Recovered:
     unchunked: int | None = None
     #: what a plain read of the file meets (:func:`damage_warning`; None: it reads whole)
     scan_warning: str | None = None
+    #: messages of a plain read beyond the summary's count, dropped (copies outside the index)
+    extra: int = 0
+    #: the summary section: None (none found), "checked" (its CRC checks) or "damaged"
+    summary: str | None = None
+    #: where the plain read met the summary section (after the DataEnd record)
+    summary_start: int | None = None
     _kept: Counter = field(default_factory=Counter, repr=False)
     _pass: Counter = field(default_factory=Counter, repr=False)
     _source: str = field(default="", repr=False)
@@ -120,8 +138,8 @@ def _scan(path: Path, out: Recovered) -> None:
         try:
             for record in StreamReader(f, validate_crcs=True).records:
                 count += 1
-                if isinstance(record, Statistics):  # the summary's count, met on the way
-                    out.expected = record.message_count
+                if isinstance(record, DataEnd):  # the summary section starts here
+                    out.summary_start = f.tell()
                 out.add(record, "scan")
         except Exception as err:  # noqa: BLE001 - any damage ends the plain read
             out.complete = False
@@ -132,13 +150,55 @@ def _chunk_records(chunk: Chunk) -> list:
     return breakup_chunk(chunk, validate_crc=True)
 
 
-def _summary(path: Path) -> Summary | None:
-    """The file's summary section (None without a readable footer and summary)."""
+def _summary(path: Path, seen: int | None = None) -> tuple[Summary | None, bool]:
+    """The file's summary section and whether its CRC checks (a summary without a CRC counts
+    as checked): found where the footer says, whatever the rest (a damaged leading magic
+    included), or else where the plain read saw it begin (``seen``: after a chunk cut out the
+    footer's offset is stale). (None, False) without a readable footer and summary."""
+    foot = 1 + 8 + 20 + len(MAGIC)  # footer record (opcode, length, 20 bytes) and magic
     with open(path, "rb") as f:
-        try:
-            return make_reader(f).get_summary()
-        except Exception:  # noqa: BLE001 - a damaged footer or summary: no index
-            return None
+        size = f.seek(0, io.SEEK_END)
+        if size < len(MAGIC) + foot:
+            return None, False
+        f.seek(size - foot)
+        tail = f.read(foot)
+        opcode, length, start, _, crc = struct.unpack_from("<BQQQI", tail)
+        footer_at = size - foot
+        if tail[-len(MAGIC):] != MAGIC or opcode != _FOOTER_OPCODE or length != 20:
+            return None, False
+        found = None
+        for begin in dict.fromkeys(b for b in (start, seen) if b is not None):
+            if not len(MAGIC) <= begin < footer_at:
+                continue
+            f.seek(begin)
+            section = f.read(footer_at - begin)
+            checked = crc == 0 or zlib.crc32(section + tail[:25]) == crc
+            summary = _summary_records(section + tail)
+            if summary is not None and (checked or found is None):
+                found = (summary, checked)
+            if found is not None and found[1]:
+                break
+    return found if found is not None else (None, False)
+
+
+def _summary_records(data: bytes) -> Summary | None:
+    """The summary records of a summary section followed by the footer (None if damaged)."""
+    summary = Summary()
+    try:
+        for record in StreamReader(io.BytesIO(data), skip_magic=True).records:
+            if isinstance(record, Statistics):
+                summary.statistics = record
+            elif isinstance(record, Schema):
+                summary.schemas[record.id] = record
+            elif isinstance(record, Channel):
+                summary.channels[record.id] = record
+            elif isinstance(record, ChunkIndex):
+                summary.chunk_indexes.append(record)
+            elif isinstance(record, MetadataIndex):
+                summary.metadata_indexes.append(record)
+    except Exception:  # noqa: BLE001 - a damaged summary section: no index
+        return None
+    return summary
 
 
 def _index(path: Path, out: Recovered, summary: Summary) -> None:
@@ -223,18 +283,40 @@ def _chunk_at(data: mmap.mmap, pos: int, size: int, out: Recovered) -> int | Non
     return body + length
 
 
+def _drop_copies(out: Recovered) -> None:
+    """A plain read with more messages than the (checked) count: when the distinct messages
+    are exactly the count, the rest are copies (a chunk written twice): keep one of each."""
+    seen, kept = set(), []
+    for m in out.messages:
+        key = (m.channel_id, m.log_time, m.publish_time, m.sequence)
+        if key not in seen:
+            seen.add(key)
+            kept.append(m)
+    if len(kept) == out.expected:
+        out.extra = len(out.messages) - len(kept)
+        out.messages = kept
+
+
 def recover(path: Path) -> Recovered:
     """Run the passes of the module docstring on one MCAP file. A plain read that ends
-    cleanly but holds fewer messages than the summary states counts as damaged too."""
+    cleanly but holds another number of messages than the summary states (a chunk cut out, or
+    copied twice) counts as damaged too; the summary's count is trusted only when its CRC
+    checks. When the plain read holds more than the count, the copies beyond it are dropped
+    (:func:`_drop_copies`, counted in ``extra``)."""
     out = Recovered()
     _scan(path, out)
-    summary = _summary(path)
-    if summary is not None and summary.statistics is not None:
+    summary, checked = _summary(path, out.summary_start)
+    out.summary = None if summary is None else ("checked" if checked else "damaged")
+    out.expected = None
+    if summary is not None and summary.statistics is not None and checked:
         out.expected = summary.statistics.message_count
-    if out.complete and (out.expected is None or len(out.messages) >= out.expected):
+    if out.complete and out.summary != "damaged" and (
+            out.expected is None or len(out.messages) == out.expected):
         return out
     out.complete = False
-    if summary is not None:
+    if out.expected is not None and len(out.messages) > out.expected:
+        _drop_copies(out)
+    elif summary is not None:
         _index(path, out, summary)
     else:
         _resync(path, out)

@@ -72,6 +72,10 @@ def check_new_bag(path: str | os.PathLike) -> None:
     """Refuse (BagError) a recording path that would overwrite something: an existing regular
     file, or a bag directory that exists and is not empty. Nothing recorded is ever replaced."""
     file_path, directory = bag_file_path(path)
+    target = file_path if directory is None else directory
+    blocking = next((p for p in target.parents if p.exists() and not p.is_dir()), None)
+    if blocking is not None:
+        raise BagError(f"cannot record to {path}: {blocking} is a file, not a directory")
     if directory is not None and directory.exists() and any(directory.iterdir()):
         raise BagError(f"bag directory {directory} exists and is not empty: allowed a new or "
                        "empty directory (nothing is overwritten)")

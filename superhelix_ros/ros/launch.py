@@ -15,7 +15,8 @@ import signal
 import sys
 import threading
 
-__all__ = ["swimmer_node", "bag_recorder", "bag_player", "early_stop"]
+__all__ = ["swimmer_node", "bag_recorder", "bag_player", "early_stop", "superhelix", "DELEGATED",
+           "delegate"]
 
 
 def early_stop() -> threading.Event:
@@ -48,6 +49,34 @@ def bag_player(argv: list[str] | None = None) -> int:
     from .player import main
 
     return main(argv, stop=stop)
+
+
+#: ``superhelix`` commands that are the ROS executables (help text, the executable's name).
+DELEGATED = {"replay": ("bag_player", "republish a bag on its topics"),
+             "record": ("bag_recorder", "record topics of the ROS graph into a bag")}
+
+
+def delegate(command: str, rest: list[str], stop: threading.Event | None = None) -> int:
+    """``superhelix replay|record``: the ROS executables' own entry points (their --help)."""
+    prog = f"superhelix {command}"
+    if command == "replay":
+        from .player import main as player_main
+
+        return player_main([prog, *rest], prog=prog, stop=stop)
+    from .recorder import main as recorder_main
+
+    return recorder_main([prog, *rest], prog=prog, stop=stop)
+
+
+def superhelix(argv: list[str] | None = None) -> int:
+    """``superhelix``: ``record`` and ``replay`` own the signals from the first instant like
+    the executables; every other command is :func:`superhelix_ros.cli.main`."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in DELEGATED:
+        return delegate(argv[0], argv[1:], early_stop())
+    from ..cli import main
+
+    return main(argv)
 
 
 EXECUTABLES = {"swimmer_node": swimmer_node, "bag_recorder": bag_recorder,

@@ -9,6 +9,11 @@ real-time loop is a thread of its own; the executor serves parameters, services,
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # python -m: own SIGINT/SIGTERM before the heavy imports (launch.py)
+    from superhelix_ros.ros.launch import early_stop
+
+    _EARLY_STOP = early_stop()
+
 import argparse
 import sys
 import threading
@@ -32,6 +37,7 @@ from msg_adapters.frame import HAS_TF, frame_messages
 from msg_adapters.loads import InputError, field_from_msg, wrench_from_msg
 from msg_adapters.state import Trail
 
+from ..arguments import OneLineParser
 from ..bag.errors import BagError
 from ..bag.schema import type_name_of
 from ..bag.writer import check_new_bag
@@ -339,7 +345,7 @@ class SwimmerNode(Node):
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="swimmer_node",
         description="Real-time superhelical swimmer (SBT) on ROS 2 topics. ROS arguments go "
                     "after --ros-args, e.g. --ros-args --params-file config/tenebrio_molitor.yaml"
@@ -363,6 +369,9 @@ def _check_params_files(argv: list[str], node: str = "swimmer") -> None:
         try:
             with open(path) as f:
                 data = yaml.safe_load(f)
+        except UnicodeDecodeError as err:  # rclpy would ignore the file without a word
+            raise ConfigError(f"--params-file {path} is not UTF-8 text ({err.reason} at byte "
+                              f"{err.start}): allowed a ROS 2 parameters YAML file") from None
         except (OSError, yaml.YAMLError):
             continue  # rclpy reports these itself
         if not isinstance(data, dict):
@@ -379,7 +388,11 @@ def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> 
     from ..blas import use_one_blas_thread
 
     opts, argv = parse_args(_parser(), argv)
-    _check_params_files(argv)
+    try:
+        _check_params_files(argv)
+    except ConfigError as err:
+        print(f"swimmer_node: error: {err}", file=sys.stderr)
+        return 2
     use_one_blas_thread()
     sys.setswitchinterval(5e-4)  # the solver thread must not hold the GIL for long
     overrides = [] if opts.bag is None else [Parameter("bag_path", value=opts.bag)]
@@ -388,4 +401,4 @@ def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> 
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(stop=_EARLY_STOP))

@@ -11,6 +11,11 @@ message (volatile topics are not re-sent).
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # python -m: own SIGINT/SIGTERM before the heavy imports (launch.py)
+    from superhelix_ros.ros.launch import early_stop
+
+    _EARLY_STOP = early_stop()
+
 import argparse
 import sys
 import threading
@@ -23,12 +28,16 @@ from rosgraph_msgs.msg import Clock
 
 from msg_adapters.stamps import clock as clock_msg
 
+from ..arguments import OneLineParser
 from ..bag.errors import BagError
 from ..bag.reader import Bag, message_class, open_bag
 from .process import fail, parse_args, run
 from .qos import CLOCK_QOS, profile_from_dict
 
 __all__ = ["BagPlayer", "main"]
+
+#: Playback speed factors allowed (slower than 1e-3 is a pause; faster than 1e3 a dump).
+MIN_RATE, MAX_RATE = 1e-3, 1e3
 
 CLOCK_PERIOD_NS = 10_000_000
 
@@ -39,8 +48,9 @@ class BagPlayer(Node):
     def __init__(self, bag: Bag | str, rate: float = 1.0, topics: list[str] | None = None,
                  publish_clock: bool = False, **node_kwargs: Any) -> None:
         super().__init__("bag_player", **node_kwargs)
-        if not rate > 0:
-            raise BagError(f"rate = {rate} is out of range: allowed rate > 0")
+        if not MIN_RATE <= rate <= MAX_RATE:
+            raise BagError(f"rate = {rate} is out of range: allowed {MIN_RATE:g} to "
+                           f"{MAX_RATE:g}")
         self.bag = open_bag(bag) if isinstance(bag, str) else bag
         self.rate = rate
         self.publish_clock = publish_clock
@@ -108,11 +118,13 @@ def _recorded_qos(metadata: dict[str, str]):
 
 
 def _parser(prog: str = "bag_player") -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog=prog, description="Republish a bag's messages on their topics with their recorded "
-                               "QoS and timing (like ros2 bag play).")
+    parser = OneLineParser(
+        prog=prog, list_options=("--topics",),
+        description="Republish a bag's messages on their topics with their recorded QoS and "
+                    "timing (like ros2 bag play).")
     parser.add_argument("bag", help="MCAP file or rosbag2 bag directory")
-    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
+    parser.add_argument("--rate", type=float, default=1.0,
+                        help=f"playback speed factor, {MIN_RATE:g} to {MAX_RATE:g} (default 1)")
     parser.add_argument("--loop", action="store_true", help="replay until interrupted")
     parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these")
     parser.add_argument("--clock", action="store_true", help="publish /clock from the bag")
@@ -126,8 +138,9 @@ def main(argv: list[str] | None = None, prog: str = "bag_player",
     """Entry point of ``bag_player`` and ``superhelix replay``; ``stop``: see
     :func:`.process.run`."""
     opts, argv = parse_args(_parser(prog), argv)
-    if not opts.rate > 0:
-        return fail(prog, f"--rate = {opts.rate} is out of range: allowed > 0")
+    if not MIN_RATE <= opts.rate <= MAX_RATE:
+        return fail(prog, f"--rate = {opts.rate} is out of range: allowed {MIN_RATE:g} to "
+                          f"{MAX_RATE:g}")
     if not 0 <= opts.delay < 1e6:
         return fail(prog, f"--delay = {opts.delay} is out of range: allowed 0 <= s < 1e6")
 
@@ -141,4 +154,4 @@ def main(argv: list[str] | None = None, prog: str = "bag_player",
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(stop=_EARLY_STOP))

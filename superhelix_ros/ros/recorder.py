@@ -11,6 +11,11 @@ Log time is the reception time (wall clock, ns), as rosbag2 does.
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # python -m: own SIGINT/SIGTERM before the heavy imports (launch.py)
+    from superhelix_ros.ros.launch import early_stop
+
+    _EARLY_STOP = early_stop()
+
 import argparse
 import json
 import sys
@@ -21,6 +26,7 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..arguments import OneLineParser
 from ..bag.errors import BagError
 from ..bag.reader import message_class
 from ..bag.writer import METADATA_NAME, BagWriter
@@ -103,10 +109,10 @@ class BagRecorder(Node):
 
 
 def _parser(prog: str = "bag_recorder") -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog=prog, description="Record topics of the ROS 2 graph into an MCAP bag (like ros2 "
-                               "bag record): each topic with its publishers' QoS, until Ctrl-C "
-                               "or --duration.")
+    parser = OneLineParser(
+        prog=prog, list_options=("--topics",),
+        description="Record topics of the ROS 2 graph into an MCAP bag (like ros2 bag "
+                    "record): each topic with its publishers' QoS, until Ctrl-C or --duration.")
     parser.add_argument("output", help="MCAP file (.mcap) or a new rosbag2 bag directory")
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to record")
@@ -125,4 +131,4 @@ def main(argv: list[str] | None = None, prog: str = "bag_recorder",
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(stop=_EARLY_STOP))

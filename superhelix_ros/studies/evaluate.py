@@ -12,18 +12,19 @@ The row is the point's key, the flat :class:`~..model.record.RunRecord` (inputs,
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..model.accuracy import TOLERANCE
 from ..model.certify import swim
+from ..model.errors import SuperhelixError
 from ..model.gait import GAIT_FIELDS, Gait
 from ..model.record import ROW_FIELDS, RunRecord
 from ..model.resolution import default_resolution
 from ..model.species import gait_from
 from .grid import point_key
 
-__all__ = ["COLUMNS", "STATUSES", "evaluate", "gait_of", "estimated_cost"]
+__all__ = ["COLUMNS", "STATUSES", "evaluate", "gait_of", "estimated_cost", "check_axes"]
 
 COLUMNS = ("key", *ROW_FIELDS, "status", "error")
 #: The status of a finished row: certified, computed but short of the tolerance, failed.
@@ -40,6 +41,35 @@ def gait_of(point: Mapping[str, Any]) -> Gait:
     if eps is not None:
         gait = gait.replace(a=float(eps) * gait.length)
     return gait
+
+
+def check_axes(points: Sequence[Mapping[str, Any]], names: Sequence[str]) -> None:
+    """SuperhelixError naming the first value of a gridded or fixed field that makes no gait
+    (each value of each axis with the first values of the others: the gait's ranges are per
+    field), before any point is scheduled."""
+    if not points:
+        return
+    first = points[0]
+    try:
+        gait_of(first)
+    except SuperhelixError as err:
+        given = ", ".join(f"{k}={first[k]!r}" for k in (*names, "chirality") if k in first)
+        raise SuperhelixError(f"the sweep's first point ({given}) makes no gait ({err}); "
+                              "nothing computed") from None
+    tried: set[tuple[str, Any]] = set()
+    for point in points:
+        for name in (*names, "chirality"):
+            value = point.get(name)
+            if (name, value) in tried:
+                continue
+            tried.add((name, value))
+            trial = dict(first)
+            trial[name] = value
+            try:
+                gait_of(trial)
+            except SuperhelixError as err:
+                raise SuperhelixError(f"the sweep's {name} = {value!r} makes no gait ({err}); "
+                                      "nothing computed") from None
 
 
 def estimated_cost(point: Mapping[str, Any]) -> float:

@@ -55,7 +55,11 @@ def parse_axis(text: str) -> tuple[str, list[float]]:
             values = np.array([float(v) for v in spec.split(",")])
         except ValueError:
             raise bad from None
-    return name, [round(float(v), 12) for v in values]
+    if not np.all(np.isfinite(values)):
+        raise SuperhelixError(f"--grid {text!r}: {values[~np.isfinite(values)][0]} is not a "
+                              "finite number: allowed finite values")
+    # 12 significant digits: equal points get equal keys, and 1e-300 stays 1e-300
+    return name, [float(f"{float(v):.12g}") for v in values]
 
 
 def point_key(point: Mapping[str, Any]) -> str:

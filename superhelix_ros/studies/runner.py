@@ -35,15 +35,18 @@ def _worker_start(pids) -> None:
     Linux the worker gets SIGTERM when the parent dies (no orphans after a kill -9)."""
     from ..blas import use_one_blas_thread
 
-    use_one_blas_thread()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    pids.put(os.getpid())
-    try:
+    parent = os.getppid()
+    try:  # first, so that a parent killed from here on takes the worker with it
         import ctypes
 
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):  # pragma: no cover - not Linux
         pass
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(0)
+    use_one_blas_thread()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    pids.put(os.getpid())
 
 
 def _stop_workers(pids) -> None:
@@ -62,7 +65,8 @@ def _local(points: Sequence[dict], tol: float, workers: int | None
     method = "fork" if threading.active_count() == 1 else "forkserver"
     ctx = multiprocessing.get_context(method)
     pids = ctx.SimpleQueue()
-    pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=ctx,
+    count = min(workers or os.cpu_count() or 1, max(1, len(points)))  # no idle processes
+    pool = ProcessPoolExecutor(max_workers=count, mp_context=ctx,
                                initializer=_worker_start, initargs=(pids,))
     try:
         futures = {pool.submit(evaluate, p, tol): p for p in points}
@@ -92,6 +96,9 @@ def _dask(points: Sequence[dict], tol: float, address: str
                               "'superhelix_ros[dask]'") from None
     try:
         client = Client(address, timeout="10s")
+    except ValueError as err:  # an address distributed cannot parse
+        raise SuperhelixError(f"--scheduler {address!r}: {err}: allowed serial, local or a "
+                              "Dask scheduler address such as tcp://host:8786") from None
     except (OSError, TimeoutError) as err:
         raise SuperhelixError(f"cannot reach the Dask scheduler at {address}: {err}") from None
     try:

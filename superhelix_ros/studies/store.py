@@ -7,6 +7,7 @@ file is rewritten (atomically) in grid order, so its content does not depend on 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
@@ -17,9 +18,13 @@ from pathlib import Path
 from typing import Any
 
 from ..model.errors import SuperhelixError
+from ..model.gait import GAIT_FIELDS
 from .evaluate import COLUMNS, STATUSES
 
 __all__ = ["ResultStore", "read_rows"]
+
+#: The columns that are a point's gait inputs.
+INPUTS = (*GAIT_FIELDS, "eps")
 
 _TEXT = {"key", "species", "chirality", "model", "status", "error"}
 _INT = {"modes", "panels", "time_samples"}
@@ -83,6 +88,9 @@ def read_rows(path: str | os.PathLike) -> tuple[list[dict[str, Any]], int]:
         if not row["key"] or row["status"] not in STATUSES:
             skipped += 1  # a blank key or an unknown status is not trusted
             continue
+        if any(isinstance(row.get(k), float) and not math.isfinite(row[k]) for k in INPUTS):
+            skipped += 1  # a gait input that is no number describes no point
+            continue
         rows.append(row)
     return rows, skipped
 
@@ -104,7 +112,18 @@ class ResultStore:
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
-        rows, self.skipped = read_rows(self.path)
+        if self.path.is_dir():
+            raise SuperhelixError(f"the results file {self.path} is a directory: allowed a "
+                                  "file path (new or a results file to resume)")
+        blocking = next((p for p in self.path.parents if p.exists() and not p.is_dir()), None)
+        if blocking is not None:
+            raise SuperhelixError(f"cannot write the results file {self.path}: {blocking} is "
+                                  "a file, not a directory")
+        try:
+            rows, self.skipped = read_rows(self.path)
+        except OSError as err:
+            raise SuperhelixError(f"cannot read the results file {self.path}: "
+                                  f"{err.strerror or err}") from None
         self.rows: dict[str, dict[str, Any]] = {}
         #: rows dropped because a better row has the same key (see :func:`better_row`)
         self.duplicates = 0
@@ -152,7 +171,13 @@ class ResultStore:
         writer.writerow(COLUMNS)
         for row in rows:
             writer.writerow([_format(row.get(c)) for c in COLUMNS])
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         tmp = self.path.with_name(self.path.name + ".tmp")
-        tmp.write_text(buf.getvalue())
-        os.replace(tmp, self.path)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            tmp.write_text(buf.getvalue())
+            os.replace(tmp, self.path)
+        except OSError as err:
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
+            raise SuperhelixError(f"cannot write the results file {self.path}: "
+                                  f"{err.strerror or err}") from None
