@@ -24,6 +24,7 @@ from test_bag import rosbags_read, straight_run
 from msg_adapters.stamps import from_time
 from superhelix_ros.bag import open_bag, repair
 from superhelix_ros.bag.analysis import load, plot, summarize
+from superhelix_ros.bag.errors import BagError
 from superhelix_ros.ros.node import SwimmerNode
 from superhelix_ros.ros.player import BagPlayer
 from superhelix_ros.ros.qos import CLOUD_QOS, STATE_QOS
@@ -147,15 +148,19 @@ def test_bag_recorder_records_graph_topics_without_drops(graph, tmp_path):
     assert "best_effort" in info
 
 
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
 def test_unwritable_bag_path_is_reported_and_the_node_keeps_publishing(graph, tmp_path):
-    blocker = tmp_path / "file"
-    blocker.write_text("x")
     mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, STATE_QOS)},
                                   context=graph.context))
     swimmer = graph.spin(SwimmerNode(context=graph.context, parameter_overrides=[
-        Parameter("bag_path", value=str(blocker / "run.mcap"))]))
+        Parameter("bag_path", value="/dev/full")]))  # a device: it opens, writing fails
     assert "cannot record to" in swimmer.bags.error and swimmer.bags.recording is None
     assert mon.wait_for("/swimmer/pose", 100, timeout=10)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(BagError, match="file is a file, not a directory"):  # known at once
+        SwimmerNode(context=graph.context, parameter_overrides=[
+            Parameter("bag_path", value=str(blocker / "run.mcap"))])
 
 
 def test_replay_command_rejects_bad_input_with_one_line(tmp_path):
@@ -200,7 +205,6 @@ def test_bag_path_changes_live_and_an_empty_path_finishes_the_file(graph, tmp_pa
 
 
 def test_a_bag_path_under_a_regular_file_and_a_binary_params_file_are_refused(tmp_path):
-    from superhelix_ros.bag.errors import BagError
     from superhelix_ros.bag.writer import check_new_bag
 
     (tmp_path / "afile").write_text("notes\n")
