@@ -319,7 +319,8 @@ def cmd_interact(args: argparse.Namespace) -> int:
         print(f"swimmer {k:<4d} <U> ({u[0]:+.5g}, {u[1]:+.5g}, {u[2]:+.5g})  from "
               f"({x0[0]:.5g}, {x0[1]:.5g}, {x0[2]:.5g}) to ({x1[0]:.5g}, {x1[1]:.5g}, "
               f"{x1[2]:.5g})")
-    print(f"closest      {run.closest:.4g} (between two filaments or a filament and the wall)")
+    print(f"closest      {run.closest:.4g} (smallest gap met, to the wall or between two "
+          "filaments; for filaments far apart a lower bound)")
     print(f"accuracy     end positions to {run.error:.1e} (steps halved); each swimmer alone "
           f"to {single:.1e} relative ({'converged' if converged else 'NOT converged'} to "
           f"{args.tol:g})")

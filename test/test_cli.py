@@ -132,7 +132,7 @@ def test_command_line_gait_overrides_the_preset_without_correction():
           "1000000"], "--workers = 1000000 is out of range: allowed 1 to 64"),
         (["sweep", "--species", "culicoides_melleus", "--grid", "R=1,2", "--scheduler",
           "ftp://x"], "allowed serial, local or a Dask scheduler address"),
-        (["sweep", "--species", "culicoides_melleus", "--grid", "R=-1,2"],
+        (["sweep", "--species", "culicoides_melleus", "--grid", "R=2,-1"],
          "the sweep's R = -1.0 makes no gait (R = -1 is out of range"),
         (["sweep", "--species", "culicoides_melleus", "--grid", "R=nan:2:3"],
          "nan is not a finite number"),

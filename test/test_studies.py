@@ -299,3 +299,25 @@ def test_a_results_row_whose_gait_input_is_not_finite_is_skipped_as_malformed(tm
     store = ResultStore(path)
     assert store.skipped == 1 and len(store.rows) == 1
     assert all(row["R"] == 2.0 for row in store.rows.values())
+
+
+def test_wall_and_pair_figures_show_the_fluid_coupling_beyond_the_error_estimates(figures):
+    import csv
+
+    def rows(name):
+        with open(figures / f"{name}.csv") as f:
+            return [{k: (float(v) if k not in ("species",) else v) for k, v in r.items()}
+                    for r in csv.DictReader(f)]
+
+    wall = rows("wall")
+    assert {r["species"] for r in wall} == {"culicoides_melleus", "tenebrio_molitor"}
+    for r in wall:  # the wall changes the height by more than the run's error estimate
+        assert r["closest"] > 0 and r["error_estimate"] < 1e-3
+    last = [r for r in wall if r["time_periods"] == max(x["time_periods"] for x in wall)]
+    assert all(abs(r["height_L"] - r["height_without_wall_L"]) * r["body_length"]
+               > 10 * r["error_estimate"] for r in last)
+    pair = rows("pair")
+    in_phase = [r for r in pair if r["phase_difference"] == 0.0]
+    assert all(r["uncoupled_separation_over_start"] == pytest.approx(1.0, abs=1e-9)
+               for r in in_phase)  # alone, two in-phase swimmers keep their gap exactly
+    assert max(abs(r["separation_over_start"] - 1.0) for r in in_phase) > 1e-5

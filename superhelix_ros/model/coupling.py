@@ -128,6 +128,9 @@ class _Member:
         self.mode_forces, self.free_force = response.mode_forces, response.free_force
         self.size = response.size
         self.lab = self.position + self.snap.X @ rotation.T
+        centre = self.lab.mean(axis=0)
+        #: bounding sphere (centre, radius) of the nodes
+        self.reach = (centre, float(np.sqrt(((self.lab - centre) ** 2).sum(axis=1).max())))
 
     def respond(self, u: np.ndarray, constant: bool) -> tuple[np.ndarray, np.ndarray]:
         """Force density and twist of this swimmer alone in the flow u (Q, 3): the linear
@@ -174,7 +177,8 @@ class Suspension:
 
     def _check_gaps(self) -> None:
         members = self.members
-        #: the smallest distance between two filaments or a filament and the wall (inf alone)
+        #: the smallest distance between a filament and the wall, or a lower bound of the
+        #: smallest between two filaments when they are far apart (inf alone)
         self.closest = math.inf
         for i, m in enumerate(members):
             radius = m.solver.curve.radius
@@ -189,7 +193,7 @@ class Suspension:
                         f"{MIN_GAP_RADII:g} filament radii = {MIN_GAP_RADII * radius:.3g} "
                         "(contact is outside the model)")
             for j in range(i + 1, len(members)):
-                gap = _closest(m.lab, members[j].lab)
+                gap = _closest(m.lab, members[j].lab, m.reach, members[j].reach)
                 self.closest = min(self.closest, gap)
                 least = MIN_GAP_RADII * max(radius, members[j].solver.curve.radius)
                 if gap < least:
@@ -378,8 +382,14 @@ def _node_major(G: np.ndarray) -> np.ndarray:
     return G.transpose(2, 0, 3, 1).reshape(3 * P, 3 * S)
 
 
-def _closest(a: np.ndarray, b: np.ndarray) -> float:
-    """Smallest distance between two point sets."""
+def _closest(a: np.ndarray, b: np.ndarray, reach_a: tuple[np.ndarray, float],
+             reach_b: tuple[np.ndarray, float]) -> float:
+    """Smallest distance between two point sets; with their bounding spheres (centre,
+    radius), a lower bound when the spheres are far apart (what the gap checks need: the
+    exact value only near contact)."""
+    bound = float(np.linalg.norm(reach_a[0] - reach_b[0])) - reach_a[1] - reach_b[1]
+    if bound > 0.05 * (reach_a[1] + reach_b[1]):
+        return bound
     d = a[:, None, :] - b[None, :, :]
     return float(np.sqrt(np.einsum("psa,psa->ps", d, d).min()))
 

@@ -127,7 +127,8 @@ def _image(xw: np.ndarray, yw: np.ndarray) -> np.ndarray:
     hg = 2.0 * h * (h - R[2]) * inv3  # 2 h g / R³
     doublet = 3.0 * hg * inv**2  # 6 h g / R⁵
     across = 2.0 * h * inv3
-    Rc = (R[0] * (-inv3 - doublet), R[1] * (-inv3 - doublet), R[2] * (doublet - inv3))
+    along = -inv3 - doublet
+    Rc = (R[0] * along, R[1] * along, R[2] * (doublet - inv3))
     G = np.empty((3, 3) + inv.shape)
     for a in range(3):
         for b in range(3):

@@ -18,7 +18,9 @@ grids (a quick check; the solver resolution is the default either way).
 * ``higdon``: a regular helix (r = 0) rotated behind a spherical head, Higdon's efficiency
   against the pitch angle and against the flagellar length over the head radius;
 * ``stepout``: a rigid helix with a head steered by a rotating field, its mean speed against
-  the field frequency, with Adler's law (docs/model.md §8.3).
+  the field frequency, with Adler's law (docs/model.md §8.3);
+* ``wall`` and ``pair``: swimmers beside a wall and side by side (:mod:`.interaction_figures`,
+  docs/model.md §9).
 """
 
 from __future__ import annotations
@@ -46,13 +48,15 @@ from ..model.species import SPECIES, preset
 from ..model.swimming import PERIOD, Swimmer
 from ..pyplot import pyplot
 from .grid import expand, parse_axis
+from .interaction_figures import MAKERS as INTERACTION_MAKERS
+from .interaction_figures import TEXTS as INTERACTION_TEXTS
 from .runner import run_sweep
 from .store import ResultStore
 
 __all__ = ["FIGURES", "make_figures"]
 
 FIGURES = ("species", "kinematics", "rr_maps", "sbt_vs_rft", "asymptotics", "head", "higdon",
-           "stepout")
+           "stepout", "wall", "pair")
 CHIRALITIES = tuple(c.label for c in Chirality)
 
 
@@ -106,6 +110,9 @@ TEXTS = {
 }
 
 
+TEXTS.update(INTERACTION_TEXTS)
+
+
 def _caption(fig, text: str) -> None:
     """A caption under the panels (what is shown, and how to read it)."""
     fig.text(0.5, 0.005, text, ha="center", va="bottom", fontsize=8.5, wrap=True)
@@ -156,6 +163,10 @@ class _Context:
         _caption(fig, caption)
         fig.tight_layout(rect=(0, bottom, 1, 1))
         return self.save(fig, name)
+
+    def write_csv(self, name: str, rows: list[dict[str, Any]]) -> None:
+        """A figure's data beside it, ``NAME.csv``."""
+        _write_csv(self.out / f"{name}.csv", rows)
 
     def save(self, fig, name: str) -> Path:
         path = self.out / f"{name}.png"
@@ -361,7 +372,7 @@ def _head(ctx: _Context) -> Path:
                                  "converged": acc.converged})
                     if ctx.progress is not None:
                         ctx.progress("head", len(rows), total)
-    _write_csv(ctx.out / "head.csv", rows)
+    ctx.write_csv("head", rows)
     ctx.unconverged["head"] = sum(not r["converged"] for r in rows)
     plt = pyplot("figures")
     fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), sharex=True)
@@ -411,7 +422,7 @@ def _higdon(ctx: _Context) -> Path:
                      "converged": result.accuracy.converged})
         if ctx.progress is not None:
             ctx.progress("higdon", k + 1, len(cases))
-    _write_csv(ctx.out / "higdon.csv", rows)
+    ctx.write_csv("higdon", rows)
     ctx.unconverged["higdon"] = sum(not r["converged"] for r in rows)
     plt = pyplot("figures")
     fig, (ax_p, ax_l) = plt.subplots(1, 2, figsize=(12, 4.8))
@@ -465,7 +476,7 @@ def _stepout(ctx: _Context) -> Path:
                      "adler_speed": lock_speed * adler, "step_out": step_out})
         if ctx.progress is not None:
             ctx.progress("stepout", k + 1, len(fracs))
-    _write_csv(ctx.out / "stepout.csv", rows)
+    ctx.write_csv("stepout", rows)
     plt = pyplot("figures")
     fig, ax = plt.subplots(figsize=(8, 5.4))
     dense = np.linspace(fracs[0], fracs[-1], 400)
@@ -483,7 +494,7 @@ def _stepout(ctx: _Context) -> Path:
 
 _MAKERS = {"species": _species, "kinematics": _kinematics, "rr_maps": _rr_maps,
            "sbt_vs_rft": _sbt_vs_rft, "asymptotics": _asymptotics, "head": _head,
-           "higdon": _higdon, "stepout": _stepout}
+           "higdon": _higdon, "stepout": _stepout, **INTERACTION_MAKERS}
 
 
 def make_figures(out: str | os.PathLike, reduced: bool = False, only: list[str] | None = None,
