@@ -48,5 +48,6 @@ setup(
         "swimmer_node = superhelix_ros.ros.launch:swimmer_node",
         "bag_recorder = superhelix_ros.ros.launch:bag_recorder",
         "bag_player = superhelix_ros.ros.launch:bag_player",
+        "swarm_node = superhelix_ros.ros.launch:swarm_node",
     ]},
 )

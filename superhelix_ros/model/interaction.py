@@ -119,6 +119,9 @@ class CoupledMotion:
         self.solves = 0
         self.closest = math.inf
         self._delta: list[np.ndarray] | None = None
+        #: the body twists of the last step's last coupled solve ('step': its second Gauss
+        #: point; 'stage': each swimmer's own twist at the step's end)
+        self.last_twists: list[np.ndarray] = []
 
     # ------------------------------------------------------------------ the coupled twist
     def _response(self, solver, phase: float) -> PhaseResponse:
@@ -145,6 +148,22 @@ class CoupledMotion:
         response = self._response(self._solvers[i], t + start.phase)
         return body_twist(response.alone, kc, t + start.phase)
 
+    def shapes(self, t: float, poses: Sequence[Pose]) -> list[np.ndarray]:
+        """Every swimmer's centreline on its nodes at model time t, lab positions (Q_i, 3),
+        in the poses ``poses`` (the body-frame shape is the c = 0 shape turned by R_z(-Kct))."""
+        out = []
+        for i, pose in enumerate(poses):
+            phase = t + self.starts[i].phase
+            X = self._response(self._solvers[i], phase).snap.X
+            if self._kc[i]:
+                X = X @ rotation_z(-self._kc[i] * phase).T
+            out.append(pose.x + X @ pose.rotation.T)
+        return out
+
+    def arc_length(self, i: int, t: float) -> np.ndarray:
+        """Swimmer i's arc length at its nodes at model time t."""
+        return self._response(self._solvers[i], t + self.starts[i].phase).snap.s
+
     def coupled(self, t: float, poses: Sequence[Pose]) -> list[np.ndarray]:
         """Every swimmer's body twist at model time t in the poses ``poses`` (their body
         frames), from one coupled solve."""
@@ -170,7 +189,9 @@ class CoupledMotion:
         phase, on which the coupling depends strongly) plus the coupling correction of the
         step before (the poses, on which it depends weakly, to second order)."""
         if self.coupling == "stage":
-            return rkmk_steps(poses, self.coupled, t, dt)
+            out = rkmk_steps(poses, self.coupled, t, dt)
+            self.last_twists = [self.alone(i, t + dt) for i in range(len(poses))]
+            return out
         g1, g2 = GAUSS
         own = [(self.alone(i, t + g1 * dt), self.alone(i, t + g2 * dt))
                for i in range(len(poses))]
@@ -184,6 +205,7 @@ class CoupledMotion:
                      for pose, (a, b), d in zip(poses, own, delta, strict=True)]
             gauss.append(self.coupled(t + g * dt, ahead))
         self._delta = [x - b for x, (_, b) in zip(gauss[1], own, strict=True)]
+        self.last_twists = gauss[1]
         return [magnus_step(pose, lambda tau, i=i: gauss[0][i] if tau < t + 0.5 * dt
                             else gauss[1][i], t, dt) for i, pose in enumerate(poses)]
 

@@ -1,0 +1,333 @@
+"""The ``swarm`` node (``swarm_node``): several swimmers and a wall coupled through the fluid
+(docs/model.md §9, docs/ros.md "Several swimmers"), stepped live in one process.
+
+Each swimmer k publishes ``/swimmer_k/pose``, ``/swimmer_k/twist``, ``/swimmer_k/odom`` and
+``/swimmer_k/flagellum`` (SI, world frame ``odom``, body frame ``swimmer_k/base_link``), stamped
+with the simulation time, which also goes out on ``/clock``. The wall is a Marker on
+``/swarm/wall``; ``/diagnostics`` reports the achieved real-time factor, the cost per step and
+the smallest gap met. A coupled step costs tens of milliseconds, so the run goes at
+``real_time_factor`` when it can and as fast as it can otherwise (subscribers should use
+``/clock``: ``use_sim_time``).
+
+The layout comes from ``layout`` (a layout YAML file, :mod:`superhelix_ros.layouts`) or, when
+that is empty, from ``species``, ``chirality``, ``count``, ``spacing`` and ``wall_distance``
+(side by side along x, like ``superhelix interact``; lengths in model units). A change of any
+of these is validated whole (the gaits certified, the start checked for contact) and restarts
+the run from the new layout; a refused change says why and leaves the run as it was. A run
+that meets contact stops with the reason in ``/diagnostics`` (ERROR) and the node stays up.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import Any
+
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import PointCloud2
+from visualization_msgs.msg import Marker
+
+from msg_adapters.cloud import flagellum_cloud, wall_marker
+from msg_adapters.stamps import clock as clock_msg
+from msg_adapters.state import odometry, pose_stamped, twist_stamped
+
+from ..arguments import OneLineParser
+from ..layouts import load_layout, side_by_side
+from ..model import Scales, SuperhelixError, gait_from, swim
+from ..model.interaction import CoupledMotion, SwimmerStart
+from ..model.swimming import PERIOD
+from ..model.wall import Wall
+from .process import parse_args, run
+from .qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS
+
+try:  # optional: the `diagnostics` extra
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from msg_adapters.diagnostics import diagnostic_array
+except ImportError:  # pragma: no cover - depends on the installation
+    DiagnosticArray = None
+
+__all__ = ["SwarmNode", "SWARM_PARAMETERS", "main"]
+
+#: name → (default, description); every one validated whole and live.
+SWARM_PARAMETERS: dict[str, tuple[Any, str]] = {
+    "layout": ("", "layout YAML file (swimmers and wall, superhelix_ros/layouts.py); empty: "
+                   "side by side from species, chirality, count, spacing, wall_distance"),
+    "species": ("culicoides_melleus", "preset of every swimmer (side by side)"),
+    "chirality": ("opposite", "same or opposite (side by side)"),
+    "count": (2, "number of swimmers side by side, 1 to 16"),
+    "spacing": (160.0, "distance between neighbours along x, model lengths (1/k_m)"),
+    "wall_distance": (0.0, "a no-slip wall at x = -wall_distance, model lengths; 0: none"),
+    "steps_per_period": (8, "coupled time steps per beat period, even, >= 4"),
+    "real_time_factor": (1.0, "target simulated seconds per wall second, 1e-3 to 1e3 (the run "
+                              "goes slower when a step costs more)"),
+    "cloud_every": (1, "publish the flagellum clouds every N steps, 1 to 1000"),
+}
+#: Wall marker size in body lengths.
+_WALL_SIZE = 3.0
+_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class _Run:
+    """One prepared run: the motion, its SI scales, the wall, the current poses and time."""
+
+    def __init__(self, values: dict[str, Any]) -> None:
+        starts, wall = _layout(values)
+        steps = values["steps_per_period"]
+        solvers, gaits = {}, []
+        for start in starts:
+            if start.gait not in solvers:
+                result = swim(start.gait)
+                solvers[start.gait] = result.solver
+                gaits.append(start.gait)
+        scales = {(g.k_m, g.c_m) for g in gaits}
+        if len(scales) > 1:
+            raise SuperhelixError("the swimmers have different physical scales (species): "
+                                  "allowed one species' scales, so that they share one clock")
+        first = gaits[0]
+        self.scales = (Scales.from_wave(first.k_m, first.c_m) if first.has_scales else
+                       Scales(1.0, 1.0))
+        self.motion = CoupledMotion(starts, wall, steps_per_period=steps, solvers=solvers)
+        self.wall = wall
+        self.poses = [s.pose for s in starts]
+        self.t = 0.0
+        self.dt = PERIOD / steps
+        self.body_length = solvers[first].length0
+        self.motion.coupled(0.0, self.poses)  # the start is checked for contact now
+        self.twists = [self.motion.alone(i, 0.0) for i in range(len(starts))]
+        self.error = ""
+
+    @property
+    def count(self) -> int:
+        return len(self.poses)
+
+    def step(self) -> None:
+        """One coupled step (the twists reported are those at the step's second Gauss point,
+        the coupled solve nearest its end)."""
+        self.poses = self.motion.step(self.t, self.poses, self.dt)
+        self.t += self.dt
+        self.twists = self.motion.last_twists
+
+
+def _layout(values: dict[str, Any]) -> tuple[list[SwimmerStart], Wall | None]:
+    if values["layout"]:
+        return load_layout(values["layout"])
+    gait = gait_from(values["species"], values["chirality"])
+    distance = values["wall_distance"]
+    if not (math.isfinite(distance) and distance >= 0):
+        raise SuperhelixError(f"wall_distance = {distance!r}: allowed 0 (no wall) or a "
+                              "positive distance")
+    return side_by_side(gait, values["count"], values["spacing"],
+                        distance if distance > 0 else None)
+
+
+def _check(values: dict[str, Any]) -> None:
+    steps = values["steps_per_period"]
+    if not (isinstance(steps, int) and steps >= 4 and steps % 2 == 0 and steps <= 1000):
+        raise SuperhelixError(f"steps_per_period = {steps!r}: allowed an even integer 4 to 1000")
+    rate = values["real_time_factor"]
+    if not 1e-3 <= rate <= 1e3:
+        raise SuperhelixError(f"real_time_factor = {rate!r}: allowed 1e-3 to 1e3")
+    every = values["cloud_every"]
+    if not 1 <= every <= 1000:
+        raise SuperhelixError(f"cloud_every = {every!r}: allowed 1 to 1000")
+
+
+class SwarmNode(Node):
+    """See the module docstring."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("swarm", **node_kwargs)
+        for name, (default, text) in SWARM_PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text))
+        values = self._values()
+        _check(values)
+        self.lock = threading.Lock()
+        self.run = _Run(values)
+        self._candidate: _Run | None = None
+        self.publishers_by_swimmer: list[dict[str, Any]] = []
+        self._make_publishers(self.run.count)
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+        self.wall_pub = self.create_publisher(Marker, "/swarm/wall", _LATCHED)
+        self.diag_pub = (None if DiagnosticArray is None else
+                         self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS))
+        self.steps = 0
+        self._window = (time.monotonic(), 0.0, 0.0, 0)  # wall time, sim time, cost, steps
+        self._rtf = 0.0
+        self._cost = 0.0
+        self._closed = False
+        self.add_on_set_parameters_callback(self._on_set)
+        self.add_post_set_parameters_callback(self._post_set)
+        self._publish_wall()
+        self.create_timer(1.0, self._diagnose)
+        self._thread = threading.Thread(target=self._loop, name="swarm-steps", daemon=True)
+        self._thread.start()
+
+    # ---------------------------------------------------------------- parameters
+    def _values(self, changes: list[Parameter] | None = None) -> dict[str, Any]:
+        values = {name: self.get_parameter(name).value for name in SWARM_PARAMETERS}
+        values.update({p.name: p.value for p in changes or [] if p.name in SWARM_PARAMETERS})
+        return values
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        """Validate the whole new parameter set: a new run is prepared (gaits certified, start
+        checked), kept for the post-set callback; a failure is the reason."""
+        unknown = sorted({p.name for p in params} - set(SWARM_PARAMETERS) - {"use_sim_time"})
+        if unknown:
+            return SetParametersResult(successful=False, reason=(
+                f"unknown parameter {', '.join(unknown)}: allowed {', '.join(SWARM_PARAMETERS)}"))
+        values = self._values(params)
+        layout_keys = set(SWARM_PARAMETERS) - {"real_time_factor", "cloud_every"}
+        try:
+            _check(values)
+            if any(p.name in layout_keys for p in params):
+                self._candidate = _Run(values)
+        except (SuperhelixError, OSError, ValueError, TypeError) as err:
+            self.get_logger().warning(f"parameter change refused: {err}")
+            return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, params: list[Parameter]) -> None:
+        candidate, self._candidate = self._candidate, None
+        if candidate is not None:
+            with self.lock:
+                self.run = candidate
+                self._make_publishers(candidate.count)
+                self._window = (time.monotonic(), 0.0, 0.0, 0)
+            self._publish_wall()
+            self.get_logger().info(f"new layout: {candidate.count} swimmers, "
+                                   f"{'a wall' if candidate.wall is not None else 'no wall'}")
+
+    def _make_publishers(self, count: int) -> None:
+        """Publishers of swimmers 0 .. count-1 (kept when the count shrinks: a subscriber
+        just stops hearing from them)."""
+        for k in range(len(self.publishers_by_swimmer), count):
+            ns = f"/swimmer_{k}"
+            self.publishers_by_swimmer.append({
+                "pose": self.create_publisher(PoseStamped, f"{ns}/pose", STATE_QOS),
+                "twist": self.create_publisher(TwistStamped, f"{ns}/twist", STATE_QOS),
+                "odom": self.create_publisher(Odometry, f"{ns}/odom", STATE_QOS),
+                "flagellum": self.create_publisher(PointCloud2, f"{ns}/flagellum",
+                                                   CLOUD_QOS)})
+
+    # ---------------------------------------------------------------- the run
+    def _loop(self) -> None:
+        start_wall, start_sim = time.monotonic(), 0.0
+        current = None
+        while not self._closed:
+            with self.lock:
+                run = self.run
+                if run is not current:  # a new run: a new schedule
+                    current, start_wall, start_sim = run, time.monotonic(), 0.0
+                if not run.error:
+                    self._advance(run)
+            if current.error:
+                time.sleep(0.05)
+                continue
+            rtf = self.get_parameter("real_time_factor").value
+            ahead = (start_wall + (current.scales.to_si_time(current.t) - start_sim) / rtf
+                     - time.monotonic())
+            if ahead > 0:
+                time.sleep(min(ahead, 0.1))
+
+    def _advance(self, run: _Run) -> None:
+        """One step and its messages; contact (or a solve that fails) stops the run with the
+        reason, never the node."""
+        began = time.perf_counter()
+        try:
+            run.step()
+        except (SuperhelixError, ArithmeticError, ValueError) as err:
+            run.error = f"stopped at t = {float(run.scales.to_si_time(run.t)):.4g} s: {err}"
+            self.get_logger().error(run.error)
+            return
+        self.steps += 1
+        self._publish(run)
+        wall, sim, spent, steps = self._window
+        self._window = (wall, sim, spent + time.perf_counter() - began, steps + 1)
+
+    def _publish(self, run: _Run) -> None:
+        sc = run.scales
+        t = float(sc.to_si_time(run.t))
+        every = self.get_parameter("cloud_every").value
+        shapes = run.motion.shapes(run.t, run.poses) if self.steps % every == 0 else None
+        for k, (pose, xi) in enumerate(zip(run.poses, run.twists, strict=True)):
+            pubs = self.publishers_by_swimmer[k]
+            x = sc.to_si_length(pose.x)
+            u, w = sc.to_si_velocity(xi[:3]), sc.to_si_rate(xi[3:])
+            pubs["pose"].publish(pose_stamped(t, x, pose.q))
+            pubs["twist"].publish(twist_stamped(t, u, w, f"swimmer_{k}/base_link"))
+            pubs["odom"].publish(odometry(t, x, pose.q, u, w, child_frame_id=
+                                          f"swimmer_{k}/base_link"))
+            if shapes is not None:
+                points = sc.to_si_length(shapes[k])
+                arc = sc.to_si_length(run.motion.arc_length(k, run.t))
+                pubs["flagellum"].publish(flagellum_cloud(t, points, arc, 0.0 * points))
+        self.clock_pub.publish(clock_msg(seconds=t))
+
+    def _publish_wall(self) -> None:
+        run = self.run
+        if run.wall is not None:
+            sc = run.scales
+            self.wall_pub.publish(wall_marker(0.0, sc.to_si_length(run.wall.point),
+                                              run.wall.normal,
+                                              float(sc.to_si_length(_WALL_SIZE
+                                                                    * run.body_length))))
+
+    def _diagnose(self) -> None:
+        with self.lock:
+            run = self.run
+            wall, sim, spent, steps = self._window
+            now = time.monotonic()
+            sim_now = float(run.scales.to_si_time(run.t))
+            if steps:
+                self._rtf = (steps * float(run.scales.to_si_time(run.dt))) / max(now - wall,
+                                                                                 1e-9)
+                self._cost = spent / steps
+            self._window = (now, sim_now, 0.0, 0)
+        if self.diag_pub is None:
+            return
+        level, message = ("error", run.error) if run.error else (
+            "ok", f"{run.count} swimmers{' and a wall' if run.wall else ''} coupled")
+        self.diag_pub.publish(diagnostic_array(sim_now, "swarm", level, message, {
+            "swimmers": run.count, "wall": run.wall is not None,
+            "real_time_factor": self._rtf,
+            "target_real_time_factor": self.get_parameter("real_time_factor").value,
+            "cost_per_step_ms": self._cost * 1e3, "steps": self.steps,
+            "coupled_solves": run.motion.solves, "sim_time_s": sim_now,
+            "closest_gap_model": run.motion.closest, "body_length_model": run.body_length,
+            "accuracy": "per-step error not estimated live; superhelix interact gives the "
+                        "run's estimate (steps halved)"}))
+
+    def close(self) -> None:
+        """Stop the stepping thread."""
+        self._closed = True
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+
+
+def _parser() -> OneLineParser:
+    parser = OneLineParser(
+        prog="swarm_node",
+        description="Several superhelical swimmers and a wall coupled through the fluid, on "
+                    "ROS 2 topics /swimmer_K/... (parameters: docs/ros.md, 'Several swimmers')")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="stop after this many wall-clock seconds")
+    return parser
+
+
+def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> int:
+    """Entry point of ``swarm_node``: run until SIGINT/SIGTERM (or --duration), exit 0; a bad
+    layout exits 2 with one line."""
+    from ..blas import use_one_blas_thread
+
+    opts, argv = parse_args(_parser(), argv)
+    use_one_blas_thread()
+    return run("swarm_node", argv, SwarmNode, opts.duration, stop=stop)

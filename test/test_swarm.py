@@ -1,0 +1,144 @@
+"""The swarm node (issue 12): several coupled swimmers and a wall over real DDS, in-process on a
+private graph (its own ROS_DOMAIN_ID, conftest)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
+from support.graph import Graph
+from support.monitor import TopicMonitor
+from visualization_msgs.msg import Marker
+
+from msg_adapters.cloud import cloud_arrays
+from msg_adapters.stamps import from_time
+from msg_adapters.state import pose_arrays
+from superhelix_ros.model import Scales, preset, swim
+from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart
+from superhelix_ros.model.kinematics import Pose
+from superhelix_ros.model.swimming import PERIOD
+from superhelix_ros.model.wall import Wall
+from superhelix_ros.ros.qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS
+from superhelix_ros.ros.swarm import SwarmNode
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture
+def graph():
+    g = Graph()
+    yield g
+    g.close()
+
+
+def _topics(count: int) -> dict:
+    topics = {"/clock": (Clock, CLOCK_QOS), "/diagnostics": (DiagnosticArray, STATE_QOS),
+              "/swarm/wall": (Marker, LATCHED)}
+    for k in range(count):
+        topics[f"/swimmer_{k}/pose"] = (PoseStamped, STATE_QOS)
+        topics[f"/swimmer_{k}/twist"] = (TwistStamped, STATE_QOS)
+        topics[f"/swimmer_{k}/flagellum"] = (PointCloud2, CLOUD_QOS)
+    return topics
+
+
+def test_swarm_publishes_each_swimmer_in_its_namespace_as_the_core_steps_it(graph):
+    """Two Culicoides and a wall: every swimmer's poses are the core's coupled motion, step by
+    step, in SI and stamped with the simulation time (on /clock too); the wall is a Marker."""
+    mon = graph.spin(TopicMonitor(_topics(3), context=graph.context))
+    node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
+        Parameter("spacing", value=100.0), Parameter("wall_distance", value=60.0),
+        Parameter("real_time_factor", value=1000.0)]))
+    for topic in ("/swimmer_0/pose", "/swimmer_1/pose"):
+        assert mon.wait_for(topic, 6, timeout=60), topic
+    assert mon.wait_for("/swimmer_0/flagellum", 2, timeout=30)
+    assert mon.wait_for("/diagnostics", 1, timeout=30) and mon.wait_for("/swarm/wall", 1)
+    assert mon.wait_for("/clock", 2, timeout=10)
+    assert not mon.received["/swimmer_2/pose"].messages  # there are two
+    gait = preset("culicoides_melleus", "opposite")
+    result = swim(gait)
+    sc = Scales.from_wave(gait.k_m, gait.c_m)
+    starts = [SwimmerStart(gait, Pose(np.array([k * 100.0, 0, 0]), np.array([1.0, 0, 0, 0])))
+              for k in range(2)]
+    motion = CoupledMotion(starts, Wall(np.array([-60.0, 0, 0]), np.array([1.0, 0, 0])),
+                           solvers={gait: result.solver})
+    poses, dt = [s.pose for s in starts], PERIOD / 8
+    expected = []
+    for i in range(4):
+        poses = motion.step(i * dt, poses, dt)
+        expected.append([p.x.copy() for p in poses])
+    for k in range(2):
+        got = mon.received[f"/swimmer_{k}/pose"].messages[:4]
+        stamps = np.array([from_time(m.header.stamp) for m in got])
+        assert np.allclose(stamps, sc.to_si_time(dt) * np.arange(1, 5), rtol=1e-9)
+        for i, msg in enumerate(got):
+            x, _ = pose_arrays(msg)
+            assert np.allclose(x, sc.to_si_length(expected[i][k]), rtol=1e-9, atol=1e-15)
+        assert mon.received[f"/swimmer_{k}/twist"].messages[0].header.frame_id == \
+            f"swimmer_{k}/base_link"
+    cloud = cloud_arrays(mon.received["/swimmer_1/flagellum"].messages[0])
+    assert abs(np.mean(cloud["x"]) - sc.to_si_length(100.0)) < sc.to_si_length(5.0)
+    status = mon.received["/diagnostics"].messages[-1].status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    assert values["swimmers"] == "2" and values["wall"] == "True"
+    assert float(values["real_time_factor"]) > 0 and float(values["cost_per_step_ms"]) > 0
+    wall = mon.received["/swarm/wall"].messages[0]
+    assert wall.type == Marker.CUBE and wall.pose.position.x < 0
+    assert node.run.count == 2
+
+
+def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph):
+    mon = graph.spin(TopicMonitor(_topics(3), context=graph.context))
+    node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
+        Parameter("real_time_factor", value=1000.0)]))
+    client = AsyncParameterClient(mon, "swarm")
+    assert client.wait_for_services(10.0)
+    assert mon.wait_for("/swimmer_1/pose", 2, timeout=60)
+    for name, value, words in (("count", 17, "--count = 17: allowed 1 to 16"),
+                               ("spacing", 0.1, "come within"),
+                               ("steps_per_period", 5, "allowed an even integer"),
+                               ("real_time_factor", 1e9, "allowed 1e-3 to 1e3"),
+                               ("layout", "/nonexistent.yaml", "cannot read the layout")):
+        (res,) = graph.wait(client.set_parameters([Parameter(name, value=value)]),
+                            timeout=60).results
+        assert not res.successful and words in res.reason, (name, res.reason)
+    assert node.run.count == 2 and node.get_parameter("count").value == 2
+    (res,) = graph.wait(client.set_parameters([Parameter("count", value=3)]),
+                        timeout=60).results
+    assert res.successful, res.reason
+    assert mon.wait_for("/swimmer_2/pose", 2, timeout=60)
+    assert node.run.count == 3
+
+
+def test_swarm_stops_a_run_that_meets_contact_and_stays_up(graph, tmp_path):
+    """A swimmer started 3 model lengths from a wall, heading into it at 60 degrees: the run
+    stops with the reason in /diagnostics (ERROR) and the node keeps answering."""
+    gait = preset("culicoides_melleus", "opposite")  # swims along its -z
+    q = np.array([np.cos(np.pi / 6), 0.0, np.sin(np.pi / 6), 0.0])  # -z turned towards -x
+    start = SwimmerStart(gait, Pose(np.zeros(3), q))
+    lowest = CoupledMotion([start]).shapes(0.0, [start.pose])[0][:, 0].min()
+    layout = tmp_path / "into_wall.yaml"
+    layout.write_text(f"swimmers:\n  - species: culicoides_melleus\n    orientation: "
+                      f"[{float(q[0])!r}, 0, {float(q[2])!r}, 0]\nwall: {{point: "
+                      f"[{float(lowest) - 3.0!r}, 0, 0], normal: [1, 0, 0]}}\n")
+    mon = graph.spin(TopicMonitor(_topics(1), context=graph.context))
+    node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
+        Parameter("layout", value=str(layout)), Parameter("real_time_factor", value=1000.0)]))
+    assert Graph.until(lambda: bool(node.run.error), timeout=120), "never met the wall"
+    assert "comes within" in node.run.error and "of the wall" in node.run.error
+    after = time.monotonic()
+    assert mon.wait_for("/diagnostics", 1, timeout=10, after=after)
+    status = mon.latest("/diagnostics").status[0]
+    assert status.level == DiagnosticStatus.ERROR and "stopped at t =" in status.message
+    client = AsyncParameterClient(mon, "swarm")  # still answering
+    assert client.wait_for_services(10.0)
+    (res,) = graph.wait(client.set_parameters([Parameter("cloud_every", value=2)])).results
+    assert res.successful
