@@ -505,6 +505,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     print(f"<U> body     {_vector(out['mean_body_velocity'], scale, unit)}"
           + (f"  (twists on {out['twist_topic']})" if out["twist_topic"] else ""))
     print(f"<W> body     {_vector(out['mean_body_angular_velocity'], 1.0, wunit)}")
+    for topic, swimmer in out["swimmers"].items():
+        name = topic.split("/")[1]
+        print(f"{name:<12s} <U> lab {_vector(swimmer['mean_lab_velocity'], scale, unit)}  "
+              f"(poses on {topic})")
     if out.get("accuracy"):
         print(f"accuracy     {out['accuracy']}")
     if args.plot:

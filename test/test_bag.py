@@ -562,3 +562,27 @@ def test_repair_trusts_the_summary_only_when_its_crc_checks_and_drops_copied_chu
     _, _, found = repair(tmp_path / "copied.mcap", output=tmp_path / "c2.mcap")
     assert len(found.messages) == count and found.extra > 0 and not found.complete
     assert f"{found.extra} copies of messages outside the file's index dropped" in out
+
+
+def test_analyze_reports_every_swimmer_of_a_swarm_bag(tmp_path, capsys):
+    path = tmp_path / "swarm.mcap"
+    bag = BagWriter(path)
+    velocities = {0: np.array([1e-6, 0, 0]), 1: np.array([0, -2e-6, 0]), 2: np.zeros(3)}
+    for k in velocities:
+        bag.add_topic(f"/swimmer_{k}/pose", "geometry_msgs/msg/PoseStamped", [STATE])
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    for i in range(50):
+        t = i / 50
+        for k, v in velocities.items():
+            bag.write(f"/swimmer_{k}/pose",
+                      serialize_message(pose_stamped(t, np.array([k * 1e-4, 0, 0]) + v * t, q)),
+                      1_700_000_000_000_000_000 + int(t * 1e9))
+    bag.close()
+    out = summarize(load(path, clouds="none"))
+    assert sorted(out["swimmers"]) == [f"/swimmer_{k}/pose" for k in velocities]
+    for k, v in velocities.items():
+        got = out["swimmers"][f"/swimmer_{k}/pose"]["mean_lab_velocity"]
+        assert np.allclose(got, v, atol=1e-12)
+    assert cli.main(["analyze", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "swimmer_1    <U> lab" in text and "(poses on /swimmer_2/pose)" in text

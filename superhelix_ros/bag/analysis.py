@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -67,6 +68,12 @@ class BagData:
     twist_topic: str = ""
     cloud_topic: str = ""
     warnings: list[str] = field(default_factory=list)
+    #: the other swimmers of a swarm bag (``/swimmer_K/pose``): topic → (stamps, positions)
+    swimmers: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+
+#: The pose topics of the swimmers of ``swarm_node``.
+SWIMMER_POSE = re.compile(r"^/swimmer_\d+/pose$")
 
 
 def _pick(types: dict[str, str], wanted: tuple[str, ...], given: str | None) -> str:
@@ -109,9 +116,12 @@ def load(path: str | os.PathLike, pose_topic: str | None = None,
             raise BagError(f"{what} topic {topic} is a {types[topic]}: allowed a topic of type "
                            f"{' or '.join(kinds)} ({', '.join(fitting) or 'none in this bag'})")
     poses, twists, cloud_msgs = [], [], []
+    others = sorted(t for t, ty in types.items() if SWIMMER_POSE.match(t) and t != pose_topic
+                    and ty == POSE_TYPES[0])
+    swimmers: dict[str, list] = {t: [] for t in others}
     first = last = None
     bad: dict[str, int] = {}
-    for raw in bag.messages([t for t in (pose_topic, twist_topic, cloud_topic) if t]):
+    for raw in bag.messages([t for t in (pose_topic, twist_topic, cloud_topic, *others) if t]):
         first = raw.log_time if first is None else min(first, raw.log_time)
         last = raw.log_time if last is None else max(last, raw.log_time)
         if raw.topic == cloud_topic and raw.topic not in (pose_topic, twist_topic):
@@ -127,6 +137,8 @@ def load(path: str | os.PathLike, pose_topic: str | None = None,
             continue
         if raw.topic == pose_topic:
             poses.append((from_time(msg.header.stamp), *pose_arrays(msg)))
+        if raw.topic in swimmers:
+            swimmers[raw.topic].append((from_time(msg.header.stamp), pose_arrays(msg)[0]))
         if raw.topic == twist_topic:
             tw = msg.twist.twist if hasattr(msg.twist, "twist") else msg.twist
             twists.append((from_time(msg.header.stamp),
@@ -154,7 +166,9 @@ def load(path: str | os.PathLike, pose_topic: str | None = None,
         twist_t=np.array([w[0] for w in twists]), U=np.array([w[1] for w in twists]).reshape(-1, 3),
         Omega=np.array([w[2] for w in twists]).reshape(-1, 3), clouds=decoded_clouds,
         pose_topic=pose_topic, twist_topic=twist_topic, cloud_topic=cloud_topic,
-        warnings=warnings)
+        warnings=warnings,
+        swimmers={t: (np.array([p[0] for p in v]), np.array([p[1] for p in v]).reshape(-1, 3))
+                  for t, v in swimmers.items()})
 
 
 def _last_segment(t: np.ndarray) -> slice:
@@ -193,22 +207,36 @@ def beat_period(data: BagData) -> float | None:
 LOAD_TYPES = ("geometry_msgs/msg/WrenchStamped", "sensor_msgs/msg/MagneticField")
 
 
+def _mean_lab(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray | None, float | None]:
+    """Mean lab velocity from the first and last pose of the last unbroken span, and the
+    span (None without two poses)."""
+    if len(t) < 2:
+        return None, None
+    seg = _last_segment(t)
+    t, x = t[seg], x[seg]
+    if len(t) < 2 or not t[-1] > t[0]:
+        return None, None
+    span = float(t[-1] - t[0])
+    return (x[-1] - x[0]) / span, span
+
+
 def summarize(data: BagData) -> dict[str, Any]:
     """Duration, counts, mean lab velocity and speed (poses), mean body U and Ω (twists), the
     beats spanned, the units (``units``) and the run's record (JSON-ready; None where the bag
-    lacks the data). ``warnings`` include a span of fewer than :data:`MIN_BEATS` beats."""
+    lacks the data); ``swimmers``: every ``/swimmer_K/pose`` of a swarm bag with its mean lab
+    velocity. ``warnings`` include a span of fewer than :data:`MIN_BEATS` beats."""
     out: dict[str, Any] = {"bag": str(data.path), "duration_s": data.duration,
                            "counts": data.counts, "pose_topic": data.pose_topic or None,
                            "twist_topic": data.twist_topic or None,
                            "dimensionless": _dimensionless(data), "units": units(data)}
-    mean_u = speed = sim_span = None
-    if len(data.t) >= 2:
-        seg = _last_segment(data.t)
-        t, x = data.t[seg], data.positions[seg]
-        if len(t) >= 2 and t[-1] > t[0]:
-            sim_span = float(t[-1] - t[0])
-            mean_u = (x[-1] - x[0]) / sim_span
-            speed = float(np.linalg.norm(mean_u))
+    mean_u, sim_span = _mean_lab(data.t, data.positions)
+    speed = None if mean_u is None else float(np.linalg.norm(mean_u))
+    out["swimmers"] = {}
+    for topic, (t, x) in ({data.pose_topic: (data.t, data.positions)} | data.swimmers).items():
+        if topic and SWIMMER_POSE.match(topic):
+            u, span = _mean_lab(t, x)
+            out["swimmers"][topic] = {"mean_lab_velocity": None if u is None else u.tolist(),
+                                      "sim_time_span": span}
     out["sim_time_span"] = sim_span
     out["mean_lab_velocity"] = None if mean_u is None else mean_u.tolist()
     out["mean_speed"] = speed
