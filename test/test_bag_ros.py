@@ -280,3 +280,15 @@ def test_replay_with_clock_publishes_the_bag_time(graph, tmp_path):
     assert len(stamps) > 50 and stamps == sorted(stamps)
     assert logs[0] <= stamps[0] and stamps[-1] <= logs[-1]
     assert np.min(np.diff(stamps)) >= 10_000_000  # at most every 10 ms of bag time
+
+
+def test_record_refuses_a_bad_topic_name_and_analyze_an_empty_path(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "superhelix_ros", "record",
+                          str(tmp_path / "r.mcap"), "--topics", "bad topic!"],
+                         capture_output=True, text=True, timeout=60)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 2 and len(lines) == 1 and "is not a topic name" in lines[0], lines
+    assert not (tmp_path / "r.mcap").exists()
+    out = subprocess.run([sys.executable, "-m", "superhelix_ros", "analyze", ""],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "the bag path is empty" in out.stderr

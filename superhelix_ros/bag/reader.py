@@ -73,6 +73,8 @@ class Bag:
 
 def bag_files(path: str | os.PathLike) -> list[Path]:
     """The MCAP files of a bag path (a file, or a rosbag2 directory)."""
+    if not str(path).strip():
+        raise BagError("the bag path is empty: allowed an MCAP file or a rosbag2 directory")
     path = Path(path)
     if not path.exists():
         raise BagError(f"bag {path} does not exist")

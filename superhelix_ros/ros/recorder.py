@@ -23,14 +23,16 @@ import threading
 import time
 from typing import Any
 
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.validate_topic_name import validate_topic_name
 
 from ..arguments import OneLineParser
 from ..bag.errors import BagError
 from ..bag.reader import message_class
 from ..bag.writer import METADATA_NAME, BagWriter
-from .process import parse_args, run
+from .process import fail, parse_args, run
 from .qos import profile_dict
 
 __all__ = ["BagRecorder", "subscription_qos", "main"]
@@ -126,6 +128,12 @@ def main(argv: list[str] | None = None, prog: str = "bag_recorder",
     """Entry point of ``bag_recorder`` (and ``superhelix record``); ``stop``: see
     :func:`.process.run`."""
     opts, argv = parse_args(_parser(prog), argv)
+    for topic in opts.topics or []:
+        try:
+            validate_topic_name(topic)
+        except InvalidTopicNameException as err:
+            reason = str(err).splitlines()[0].removeprefix("Invalid topic name: ").rstrip(":")
+            return fail(prog, f"--topics {topic!r} is not a topic name: {reason}")
     return run(prog, argv, lambda: BagRecorder(opts.output, opts.topics), opts.duration,
                stop=stop)
 
