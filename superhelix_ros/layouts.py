@@ -30,7 +30,7 @@ from .model.interaction import SwimmerStart
 from .model.kinematics import Pose
 from .model.wall import Wall
 
-__all__ = ["MAX_SWIMMERS", "MAX_EXTENT", "side_by_side", "load_layout"]
+__all__ = ["MAX_SWIMMERS", "MAX_EXTENT", "OPTIONS", "side_by_side", "load_layout"]
 
 #: Most swimmers in one run.
 MAX_SWIMMERS = 16
@@ -39,12 +39,21 @@ MAX_EXTENT = 1e7
 _SWIMMER_KEYS = {"species", "chirality", "position", "orientation", "phase", *GAIT_FIELDS}
 
 
-def _number(name: str, value: Any, lo: float, hi: float) -> float:
+def _number(name: str, value: Any, lo: float = -math.inf, hi: float = math.inf) -> float:
+    """A finite number within [lo, hi]; a string that reads as one counts (YAML 1.1 reads
+    ``1.0e-3`` without a sign in the exponent as text)."""
+    allowed = "a finite number" if math.isinf(lo) and math.isinf(hi) else f"{lo:g} to {hi:g}"
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            raise SuperhelixError(f"{name} = {value!r} is not a number: allowed "
+                                  f"{allowed}") from None
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise SuperhelixError(f"{name} = {value!r} is not a number: allowed {lo:g} to {hi:g}")
+        raise SuperhelixError(f"{name} = {value!r} is not a number: allowed {allowed}")
     value = float(value)
     if not (math.isfinite(value) and lo <= value <= hi):
-        raise SuperhelixError(f"{name} = {value!r} is out of range: allowed {lo:g} to {hi:g}")
+        raise SuperhelixError(f"{name} = {value!r} is out of range: allowed {allowed}")
     return value
 
 
@@ -55,26 +64,32 @@ def _vector(name: str, value: Any, size: int = 3) -> np.ndarray:
                      for k, v in enumerate(value)])
 
 
-def side_by_side(gait: Gait, count: int, spacing: float, wall_distance: float | None
-                 ) -> tuple[list[SwimmerStart], Wall | None]:
+#: How the side-by-side settings are named in messages: as the command line's options.
+OPTIONS = {"count": "--count", "spacing": "--spacing", "wall_distance": "--wall-distance"}
+
+
+def side_by_side(gait: Gait, count: int, spacing: float, wall_distance: float | None,
+                 names: dict[str, str] = OPTIONS) -> tuple[list[SwimmerStart], Wall | None]:
     """``count`` copies of ``gait`` along x at ``spacing`` (swimmer k at x = k·spacing),
-    their axes along z, in phase; with ``wall_distance`` H the plane x = -H, normal +x."""
+    their axes along z, in phase; with ``wall_distance`` H the plane x = -H, normal +x.
+    ``names``: how messages name the three settings (options, or a node's parameters)."""
+    n_count, n_spacing, n_wall = names["count"], names["spacing"], names["wall_distance"]
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_SWIMMERS:
-        raise SuperhelixError(f"--count = {count!r}: allowed 1 to {MAX_SWIMMERS}")
+        raise SuperhelixError(f"{n_count} = {count!r}: allowed 1 to {MAX_SWIMMERS}")
     if count > 1 and spacing is None:
-        raise SuperhelixError(f"--count = {count} needs --spacing (model lengths)")
-    d = 0.0 if spacing is None else _number("--spacing", spacing, 0.0, MAX_EXTENT)
+        raise SuperhelixError(f"{n_count} = {count} needs {n_spacing} (model lengths)")
+    d = 0.0 if spacing is None else _number(n_spacing, spacing, 0.0, MAX_EXTENT)
     if count > 1 and d <= 0:
-        raise SuperhelixError(f"--spacing = {d!r}: allowed a positive distance, up to "
+        raise SuperhelixError(f"{n_spacing} = {d!r}: allowed a positive distance, up to "
                               f"{MAX_EXTENT:g} model lengths")
     starts = [SwimmerStart(gait, Pose(np.array([k * d, 0.0, 0.0]),
                                       np.array([1.0, 0.0, 0.0, 0.0])))
               for k in range(count)]
     wall = None
     if wall_distance is not None:
-        h = _number("--wall-distance", wall_distance, 0.0, MAX_EXTENT)
+        h = _number(n_wall, wall_distance, 0.0, MAX_EXTENT)
         if h <= 0:
-            raise SuperhelixError(f"--wall-distance = {h!r}: allowed a positive distance")
+            raise SuperhelixError(f"{n_wall} = {h!r}: allowed a positive distance")
         wall = Wall(np.array([-h, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
     return starts, wall
 
@@ -88,7 +103,7 @@ def _swimmer(k: int, entry: Any) -> SwimmerStart:
     if unknown:
         raise SuperhelixError(f"{where}: unknown key {', '.join(unknown)}: allowed "
                               f"{', '.join(sorted(_SWIMMER_KEYS))}")
-    fields = {name: _number(f"{where}.{name}", entry[name], -math.inf, math.inf)
+    fields = {name: _number(f"{where}.{name}", entry[name])
               for name in GAIT_FIELDS if name in entry}
     species = entry.get("species")
     if species is not None and not isinstance(species, str):

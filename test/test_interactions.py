@@ -217,6 +217,8 @@ def test_coupled_motion_refuses_bad_settings_a_head_and_a_start_in_contact():
         CoupledMotion([SwimmerStart(gait)], steps_per_period=5)
     with pytest.raises(SuperhelixError, match="coupling = 'often': allowed 'step' or 'stage'"):
         CoupledMotion([SwimmerStart(gait)], coupling="often")
+    with pytest.raises(SuperhelixError, match=r"c = 1e\+300: the body spins .* allowed <= 0.5"):
+        CoupledMotion([SwimmerStart(gait.replace(c=1e300))])
     with pytest.raises(SuperhelixError, match="with a head are not modelled yet"):
         CoupledMotion([SwimmerStart(gait.replace(head=Head(2.0)))])
     with pytest.raises(SuperhelixError, match=r"periods = 0.01: allowed 0.25 to 25000 at 8"):
@@ -261,6 +263,8 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
         "swimmers:\n  - species: culicoides_melleus\nwall: {point: [0, 0, 0]}\n":
             "allowed a mapping with point and normal",
         "swimmers: [\n": "malformed layout",
+        "swimmers:\n  - species: culicoides_melleus\n    position: [1.0e2, x, 0]\n":
+            r"swimmers\[0\].position\[1\] = 'x' is not a number",
     }
     for text, message in bad.items():
         layout.write_text(text)

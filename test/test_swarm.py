@@ -95,18 +95,21 @@ def test_swarm_publishes_each_swimmer_in_its_namespace_as_the_core_steps_it(grap
     assert node.run.count == 2
 
 
-def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph):
+def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph, tmp_path):
+    tiny = tmp_path / "tiny.yaml"
+    tiny.write_text("swimmers:\n  - species: culicoides_melleus\n    R: 1.0e-200\n")
     mon = graph.spin(TopicMonitor(_topics(3), context=graph.context))
     node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
         Parameter("real_time_factor", value=1000.0)]))
     client = AsyncParameterClient(mon, "swarm")
     assert client.wait_for_services(10.0)
     assert mon.wait_for("/swimmer_1/pose", 2, timeout=60)
-    for name, value, words in (("count", 17, "--count = 17: allowed 1 to 16"),
+    for name, value, words in (("count", 17, "count = 17: allowed 1 to 16"),
                                ("spacing", 0.1, "come within"),
                                ("steps_per_period", 5, "allowed an even integer"),
                                ("real_time_factor", 1e9, "allowed 1e-3 to 1e3"),
-                               ("layout", "/nonexistent.yaml", "cannot read the layout")):
+                               ("layout", "/nonexistent.yaml", "cannot read the layout"),
+                               ("layout", str(tiny), "cannot be solved")):
         (res,) = graph.wait(client.set_parameters([Parameter(name, value=value)]),
                             timeout=60).results
         assert not res.successful and words in res.reason, (name, res.reason)

@@ -42,10 +42,12 @@ from .swimming import PERIOD, body_twist
 from .wall import Wall
 
 __all__ = ["SwimmerStart", "InteractionRun", "CoupledMotion", "MAX_CACHE_BYTES",
-           "MAX_STEPS"]
+           "MAX_STEPS", "MAX_SPIN_PER_STEP"]
 
 #: Memory the cached phase responses may take (bytes).
 MAX_CACHE_BYTES = 2 << 30
+#: Largest rotation of the body frame by the major wave, K c dt, in one step (rad).
+MAX_SPIN_PER_STEP = 0.5
 #: Most coupled steps one run may take (each a few coupled solves).
 MAX_STEPS = 200_000
 
@@ -114,6 +116,13 @@ class CoupledMotion:
                 solvers[start.gait] = make_solver(start.gait) if given is None else given
         self._solvers = [solvers[s.gait] for s in self.starts]
         self._kc = [s.gait.K * s.gait.c for s in self.starts]
+        dt = PERIOD / steps_per_period
+        for start, kc in zip(self.starts, self._kc, strict=True):
+            if not abs(kc) * dt <= MAX_SPIN_PER_STEP:
+                raise SuperhelixError(
+                    f"c = {start.gait.c:g}: the body spins at K c = {kc:.3g} rad per time unit, "
+                    f"{abs(kc) * dt:.3g} rad per step at {steps_per_period} steps per period: "
+                    f"allowed <= {MAX_SPIN_PER_STEP:g} (a smaller |c| or more steps)")
         self._cache: dict[tuple[int, float], PhaseResponse] = {}
         self._cache_bytes = 0
         self.solves = 0

@@ -24,6 +24,7 @@ import threading
 import time
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -70,6 +71,8 @@ SWARM_PARAMETERS: dict[str, tuple[Any, str]] = {
                               "goes slower when a step costs more)"),
     "cloud_every": (1, "publish the flagellum clouds every N steps, 1 to 1000"),
 }
+#: The side-by-side settings by their parameter names, in messages.
+_NAMES = {"count": "count", "spacing": "spacing", "wall_distance": "wall_distance"}
 #: Wall marker size in body lengths.
 _WALL_SIZE = 3.0
 _LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -80,6 +83,16 @@ class _Run:
     """One prepared run: the motion, its SI scales, the wall, the current poses and time."""
 
     def __init__(self, values: dict[str, Any]) -> None:
+        try:
+            self._prepare(values)
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as err:
+            if isinstance(err, SuperhelixError):
+                raise
+            raise SuperhelixError(f"this layout cannot be solved ({type(err).__name__}: {err})"
+                                  ": allowed gaits within the ranges of docs/model.md §1"
+                                  ) from None
+
+    def _prepare(self, values: dict[str, Any]) -> None:
         starts, wall = _layout(values)
         steps = values["steps_per_period"]
         solvers, gaits = {}, []
@@ -126,7 +139,7 @@ def _layout(values: dict[str, Any]) -> tuple[list[SwimmerStart], Wall | None]:
         raise SuperhelixError(f"wall_distance = {distance!r}: allowed 0 (no wall) or a "
                               "positive distance")
     return side_by_side(gait, values["count"], values["spacing"],
-                        distance if distance > 0 else None)
+                        distance if distance > 0 else None, names=_NAMES)
 
 
 def _check(values: dict[str, Any]) -> None:
