@@ -260,6 +260,12 @@ def cmd_interact(args: argparse.Namespace) -> int:
     from .model.interaction import CoupledMotion
 
     check_tolerance(args.tol)
+    CoupledMotion.check_settings(args.steps_per_period, args.periods)  # before any solve
+    heads = [f"--{k.replace('_', '-')}" for k in ("head_radius", "head_aspect", "head_gap")
+             if getattr(args, k) is not None]
+    if heads:
+        raise SuperhelixError(f"coupled swimmers with a head are not modelled yet: allowed no "
+                              f"{', '.join(heads)}")
     if args.config is not None:
         given = [f"--{k.replace('_', '-')}" for k in ("species", "chirality", "count",
                                                        "spacing", "wall_distance", *GAIT_FIELDS)
@@ -269,9 +275,6 @@ def cmd_interact(args: argparse.Namespace) -> int:
                                   "do nothing (put them in the file)")
         starts, wall = load_layout(args.config)
     else:
-        if args.head_radius is not None:
-            raise SuperhelixError("coupled swimmers with a head are not modelled yet: allowed "
-                                  "no --head-radius")
         gait, _, _ = _gait_from_args(args)
         count = args.count if args.count is not None else 1 if args.spacing is None else 2
         starts, wall = side_by_side(gait, count, args.spacing, args.wall_distance)
@@ -290,7 +293,9 @@ def cmd_interact(args: argparse.Namespace) -> int:
         bar.close()
     single = max(a.estimate for a in accuracy)
     converged = all(a.converged for a in accuracy)
-    length = solvers[starts[0].gait].length0
+    lengths = [solvers[s.gait].length0 for s in starts]
+    length = lengths[0]
+    closest = run.closest if np.isfinite(run.closest) else None  # alone, nothing is near
     span = float(run.times[-1])
     swimmers = [{"U_mean": u.tolist(), "start": p[0].tolist(), "end": p[-1].tolist(),
                  "end_orientation": q[-1].tolist()}
@@ -302,8 +307,9 @@ def cmd_interact(args: argparse.Namespace) -> int:
             "wall": None if wall is None else {"point": wall.point.tolist(),
                                                "normal": wall.normal.tolist()},
             "periods": span / (2 * np.pi), "steps_per_period": run.steps_per_period,
-            "coupling": args.coupling, "error": run.error, "closest": run.closest,
-            "body_length": length, "solves": run.solves, "wall_time": run.seconds,
+            "coupling": args.coupling, "error": run.error, "closest": closest,
+            "body_length": length, "body_lengths": lengths, "solves": run.solves,
+            "wall_time": run.seconds,
             "accuracy": {"single_swimmer": single, "converged": converged,
                          "end_position": run.error}}, allow_nan=False))
         return 0
@@ -311,7 +317,9 @@ def cmd_interact(args: argparse.Namespace) -> int:
     if wall is not None:
         where = (f"wall through ({', '.join(f'{v:.5g}' for v in wall.point)}) normal "
                  f"({', '.join(f'{v:.3g}' for v in wall.normal)})")
-    print(f"swimmers     {len(starts)}, {where}; body length L = {length:.5g} (model lengths)")
+    sizes = (f"body length L = {length:.5g}" if len(set(lengths)) == 1 else
+             "body lengths " + ", ".join(f"{v:.5g}" for v in lengths))
+    print(f"swimmers     {len(starts)}, {where}; {sizes} (model lengths)")
     print(f"run          {span / (2 * np.pi):g} periods, {run.steps_per_period} steps per "
           f"period, coupling at every {args.coupling}")
     for k, sw in enumerate(swimmers):
@@ -319,8 +327,9 @@ def cmd_interact(args: argparse.Namespace) -> int:
         print(f"swimmer {k:<4d} <U> ({u[0]:+.5g}, {u[1]:+.5g}, {u[2]:+.5g})  from "
               f"({x0[0]:.5g}, {x0[1]:.5g}, {x0[2]:.5g}) to ({x1[0]:.5g}, {x1[1]:.5g}, "
               f"{x1[2]:.5g})")
-    print(f"closest      {run.closest:.4g} (smallest gap met, to the wall or between two "
-          "filaments; for filaments far apart a lower bound)")
+    if closest is not None:
+        print(f"closest      {closest:.4g} (smallest gap met, to the wall or between two "
+              "filaments; for filaments far apart a lower bound)")
     print(f"accuracy     end positions to {run.error:.1e} (steps halved); each swimmer alone "
           f"to {single:.1e} relative ({'converged' if converged else 'NOT converged'} to "
           f"{args.tol:g})")

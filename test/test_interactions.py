@@ -213,7 +213,7 @@ def test_coupling_once_per_step_agrees_with_every_stage_within_its_error_estimat
 
 def test_coupled_motion_refuses_bad_settings_a_head_and_a_start_in_contact():
     gait = _culicoides_gait()
-    with pytest.raises(SuperhelixError, match="steps_per_period = 5: allowed an even integer"):
+    with pytest.raises(SuperhelixError, match="steps_per_period = 5: allowed an even integer 4"):
         CoupledMotion([SwimmerStart(gait)], steps_per_period=5)
     with pytest.raises(SuperhelixError, match="coupling = 'often': allowed 'step' or 'stage'"):
         CoupledMotion([SwimmerStart(gait)], coupling="often")
@@ -271,7 +271,12 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
         assert cli.main(["interact", "--config", str(layout)]) == 2
         err = capsys.readouterr().err
         assert re.search(message, err) and len(err.strip().splitlines()) == 1, (text, err)
+    assert cli.main(["interact", "--species", "culicoides_melleus", "--periods", "0.25",
+                     "--json"]) == 0  # alone: no gap to report
+    assert json.loads(capsys.readouterr().out)["closest"] is None
     for args, message in (
+            (["--config", str(layout), "--head-radius", "1"], "with a head are not modelled"),
+            (["--steps-per-period", "3"], "steps_per_period = 3: allowed an even integer 4"),
             (["--count", "3"], "--count = 3 needs --spacing"),
             (["--count", "17", "--spacing", "100"], "--count = 17: allowed 1 to 16"),
             (["--count", "2", "--spacing", "0.1"], "swimmers 0 and 1 come within"),

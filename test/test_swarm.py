@@ -109,7 +109,10 @@ def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph, tmp
                                ("steps_per_period", 5, "allowed an even integer"),
                                ("real_time_factor", 1e9, "allowed 1e-3 to 1e3"),
                                ("layout", "/nonexistent.yaml", "cannot read the layout"),
-                               ("layout", str(tiny), "cannot be solved")):
+                               ("layout", str(tiny), "cannot be solved"),
+                               ("count", 2.5, "count = 2.5 must be an integer"),
+                               ("spacing", "far", "spacing = 'far' must be a number"),
+                               ("bogus", 1, "unknown parameter bogus: allowed layout")):
         (res,) = graph.wait(client.set_parameters([Parameter(name, value=value)]),
                             timeout=60).results
         assert not res.successful and words in res.reason, (name, res.reason)
@@ -119,6 +122,26 @@ def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph, tmp
     assert res.successful, res.reason
     assert mon.wait_for("/swimmer_2/pose", 2, timeout=60)
     assert node.run.count == 3
+    one = tmp_path / "one.yaml"
+    one.write_text("swimmers:\n  - species: culicoides_melleus\n")
+    (res,) = graph.wait(client.set_parameters([Parameter("layout", value=str(one))]),
+                        timeout=60).results
+    assert res.successful and node.run.count == 1
+    (res,) = graph.wait(client.set_parameters([Parameter("count", value=2)]),
+                        timeout=60).results
+    assert not res.successful and "count would do nothing" in res.reason
+
+
+def test_swarm_holds_a_real_time_factor_slower_than_it_can_go(graph):
+    """At 1e-2 of real time a Culicoides beat (95 ms) takes 9.5 s: the run waits."""
+    began = time.monotonic()
+    node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
+        Parameter("count", value=1), Parameter("real_time_factor", value=1e-2)]))
+    time.sleep(3.0)
+    simulated = float(node.run.scales.to_si_time(node.run.t))
+    step = float(node.run.scales.to_si_time(node.run.dt))
+    assert simulated <= 1e-2 * (time.monotonic() - began) + step  # at most one step ahead
+    assert node.steps >= 2
 
 
 def test_swarm_stops_a_run_that_meets_contact_and_stays_up(graph, tmp_path):

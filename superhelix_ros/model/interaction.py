@@ -48,6 +48,8 @@ __all__ = ["SwimmerStart", "InteractionRun", "CoupledMotion", "MAX_CACHE_BYTES",
 MAX_CACHE_BYTES = 2 << 30
 #: Largest rotation of the body frame by the major wave, K c dt, in one step (rad).
 MAX_SPIN_PER_STEP = 0.5
+#: Most steps per period (each swimmer keeps a factorisation for three phases of every step).
+MAX_STEPS_PER_PERIOD = 1000
 #: Most coupled steps one run may take (each a few coupled solves).
 MAX_STEPS = 200_000
 
@@ -95,13 +97,10 @@ class CoupledMotion:
                  solvers: Mapping[Gait, FilamentSolver] | None = None) -> None:
         if coupling not in ("step", "stage"):
             raise SuperhelixError(f"coupling = {coupling!r}: allowed 'step' or 'stage'")
+        self.check_settings(steps_per_period)
         self.coupling = coupling
         if not starts:
             raise SuperhelixError("a coupled run needs at least one swimmer")
-        if not (isinstance(steps_per_period, int) and steps_per_period >= 4
-                and steps_per_period % 2 == 0):
-            raise SuperhelixError(f"steps_per_period = {steps_per_period!r}: allowed an even "
-                                  "integer >= 4")
         self.starts = list(starts)
         self.wall = wall
         self.tol = tol
@@ -131,6 +130,26 @@ class CoupledMotion:
         #: the body twists of the last step's last coupled solve ('step': its second Gauss
         #: point; 'stage': each swimmer's own twist at the step's end)
         self.last_twists: list[np.ndarray] = []
+
+    @staticmethod
+    def check_settings(steps_per_period: int, periods: float | None = None) -> None:
+        """SuperhelixError naming a step count or a run length that cannot be taken (cheap:
+        before any gait is solved)."""
+        if not (isinstance(steps_per_period, int) and not isinstance(steps_per_period, bool)
+                and 4 <= steps_per_period <= MAX_STEPS_PER_PERIOD
+                and steps_per_period % 2 == 0):
+            raise SuperhelixError(f"steps_per_period = {steps_per_period!r}: allowed an even "
+                                  f"integer 4 to {MAX_STEPS_PER_PERIOD}")
+        if periods is not None:
+            if not (isinstance(periods, int | float) and math.isfinite(periods)
+                    and periods > 0):
+                raise SuperhelixError(f"periods = {periods!r}: allowed a positive number")
+            steps = round(periods * steps_per_period / 2)
+            if not 1 <= steps <= MAX_STEPS // 2:
+                raise SuperhelixError(f"periods = {periods:g}: allowed "
+                                      f"{2 / steps_per_period:g} to "
+                                      f"{MAX_STEPS / steps_per_period:g} at {steps_per_period} "
+                                      "steps per period")
 
     # ------------------------------------------------------------------ the coupled twist
     def _response(self, solver, phase: float) -> PhaseResponse:
@@ -222,11 +241,8 @@ class CoupledMotion:
     def _steps(self, periods: float, n: int) -> int:
         """Steps of the error estimate's run (n/2 a period): at least one; the run itself
         takes twice as many, at most :data:`MAX_STEPS`."""
-        steps = round(periods * n / 2)
-        if not 1 <= steps <= MAX_STEPS // 2:
-            raise SuperhelixError(f"periods = {periods:g}: allowed {2 / n:g} to "
-                                  f"{MAX_STEPS / n:g} at {n} steps per period")
-        return steps
+        self.check_settings(n, periods)
+        return round(periods * n / 2)
 
     def _march(self, steps: int, n: int, samples: int,
                progress: Callable[[int], None] | None = None
@@ -250,8 +266,6 @@ class CoupledMotion:
         """``periods`` beat periods (rounded to whole steps of n/2 a period), about
         ``samples`` poses kept, and the error estimate from the same run at half the steps
         (see the module docstring); ``progress(done, total)`` after every step of both."""
-        if not (isinstance(periods, int | float) and math.isfinite(periods) and periods > 0):
-            raise SuperhelixError(f"periods = {periods!r}: allowed a positive number")
         started = time.perf_counter()
         n = self.steps_per_period
         coarse_steps = self._steps(periods, n)  # both runs span the same time

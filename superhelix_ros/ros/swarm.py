@@ -71,6 +71,8 @@ SWARM_PARAMETERS: dict[str, tuple[Any, str]] = {
                               "goes slower when a step costs more)"),
     "cloud_every": (1, "publish the flagellum clouds every N steps, 1 to 1000"),
 }
+#: rclpy's own parameters.
+BUILTIN = {"use_sim_time", "start_type_description_service"}
 #: The side-by-side settings by their parameter names, in messages.
 _NAMES = {"count": "count", "spacing": "spacing", "wall_distance": "wall_distance"}
 #: Wall marker size in body lengths.
@@ -142,10 +144,19 @@ def _layout(values: dict[str, Any]) -> tuple[list[SwimmerStart], Wall | None]:
                         distance if distance > 0 else None, names=_NAMES)
 
 
+_KINDS = {str: "a string", int: "an integer", float: "a number"}
+
+
 def _check(values: dict[str, Any]) -> None:
-    steps = values["steps_per_period"]
-    if not (isinstance(steps, int) and steps >= 4 and steps % 2 == 0 and steps <= 1000):
-        raise SuperhelixError(f"steps_per_period = {steps!r}: allowed an even integer 4 to 1000")
+    for name, (default, _) in SWARM_PARAMETERS.items():
+        value, kind = values[name], type(default)
+        fits = (isinstance(value, str) if kind is str else
+                not isinstance(value, bool) and isinstance(value, int if kind is int else
+                                                           int | float))
+        if not fits:
+            raise SuperhelixError(f"{name} = {value!r} must be {_KINDS[kind]} "
+                                  f"({SWARM_PARAMETERS[name][1]})")
+    CoupledMotion.check_settings(values["steps_per_period"])
     rate = values["real_time_factor"]
     if not 1e-3 <= rate <= 1e3:
         raise SuperhelixError(f"real_time_factor = {rate!r}: allowed 1e-3 to 1e3")
@@ -158,9 +169,11 @@ class SwarmNode(Node):
     """See the module docstring."""
 
     def __init__(self, **node_kwargs: Any) -> None:
+        node_kwargs.setdefault("allow_undeclared_parameters", True)  # refused in _on_set
         super().__init__("swarm", **node_kwargs)
-        for name, (default, text) in SWARM_PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=text))
+        for name, (default, text) in SWARM_PARAMETERS.items():  # typed by _check
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=text, dynamic_typing=True))
         values = self._values()
         _check(values)
         self.lock = threading.Lock()
@@ -193,17 +206,23 @@ class SwarmNode(Node):
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
         """Validate the whole new parameter set: a new run is prepared (gaits certified, start
         checked), kept for the post-set callback; a failure is the reason."""
-        unknown = sorted({p.name for p in params} - set(SWARM_PARAMETERS) - {"use_sim_time"})
+        unknown = sorted({p.name for p in params} - set(SWARM_PARAMETERS) - BUILTIN)
         if unknown:
             return SetParametersResult(successful=False, reason=(
                 f"unknown parameter {', '.join(unknown)}: allowed {', '.join(SWARM_PARAMETERS)}"))
         values = self._values(params)
         layout_keys = set(SWARM_PARAMETERS) - {"real_time_factor", "cloud_every"}
+        side = {"species", "chirality", "count", "spacing", "wall_distance"}
         try:
             _check(values)
+            moot = sorted({p.name for p in params} & side) if values["layout"] else []
+            if moot:
+                raise SuperhelixError(f"layout = {values['layout']!r} gives the swimmers: "
+                                      f"{', '.join(moot)} would do nothing (set layout to '' "
+                                      "for the side-by-side parameters)")
             if any(p.name in layout_keys for p in params):
                 self._candidate = _Run(values)
-        except (SuperhelixError, OSError, ValueError, TypeError) as err:
+        except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError) as err:
             self.get_logger().warning(f"parameter change refused: {err}")
             return SetParametersResult(successful=False, reason=str(err))
         return SetParametersResult(successful=True)
@@ -236,20 +255,20 @@ class SwarmNode(Node):
         start_wall, start_sim = time.monotonic(), 0.0
         current = None
         while not self._closed:
-            with self.lock:
+            with self.lock:  # only to take the run: a step never blocks the executor
                 run = self.run
-                if run is not current:  # a new run: a new schedule
-                    current, start_wall, start_sim = run, time.monotonic(), 0.0
-                if not run.error:
-                    self._advance(run)
-            if current.error:
+            if run is not current:  # a new run: a new schedule
+                current, start_wall, start_sim = run, time.monotonic(), 0.0
+            if run.error:
                 time.sleep(0.05)
                 continue
             rtf = self.get_parameter("real_time_factor").value
-            ahead = (start_wall + (current.scales.to_si_time(current.t) - start_sim) / rtf
+            ahead = (start_wall + (float(run.scales.to_si_time(run.t)) - start_sim) / rtf
                      - time.monotonic())
-            if ahead > 0:
-                time.sleep(min(ahead, 0.1))
+            if ahead > 0:  # ahead of the schedule: wait (a little at a time, to stay live)
+                time.sleep(min(ahead, 0.05))
+                continue
+            self._advance(run)
 
     def _advance(self, run: _Run) -> None:
         """One step and its messages; contact (or a solve that fails) stops the run with the
@@ -263,8 +282,10 @@ class SwarmNode(Node):
             return
         self.steps += 1
         self._publish(run)
-        wall, sim, spent, steps = self._window
-        self._window = (wall, sim, spent + time.perf_counter() - began, steps + 1)
+        with self.lock:
+            if self.run is run:
+                wall, sim, spent, steps = self._window
+                self._window = (wall, sim, spent + time.perf_counter() - began, steps + 1)
 
     def _publish(self, run: _Run) -> None:
         sc = run.scales
@@ -299,12 +320,11 @@ class SwarmNode(Node):
             run = self.run
             wall, sim, spent, steps = self._window
             now = time.monotonic()
-            sim_now = float(run.scales.to_si_time(run.t))
-            if steps:
-                self._rtf = (steps * float(run.scales.to_si_time(run.dt))) / max(now - wall,
-                                                                                 1e-9)
-                self._cost = spent / steps
-            self._window = (now, sim_now, 0.0, 0)
+            self._window = (now, 0.0, 0.0, 0)
+        sim_now = float(run.scales.to_si_time(run.t))
+        if steps:
+            self._rtf = steps * float(run.scales.to_si_time(run.dt)) / max(now - wall, 1e-9)
+            self._cost = spent / steps
         if self.diag_pub is None:
             return
         level, message = ("error", run.error) if run.error else (
