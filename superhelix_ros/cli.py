@@ -334,9 +334,10 @@ def cmd_interact(args: argparse.Namespace) -> int:
           f"to {single:.1e} relative ({'converged' if converged else 'NOT converged'} to "
           f"{args.tol:g})")
     print(f"cost         {run.solves} coupled solves in {run.seconds:.3f} s")
-    if not converged:
-        print(f"superhelix: warning: not converged to {args.tol:g}: a swimmer alone is only "
-              f"accurate to {single:.1e}", file=sys.stderr)
+    for acc in accuracy:
+        if not acc.converged:
+            print(f"superhelix: warning: a swimmer alone is not converged to {acc.tolerance:g}: "
+                  f"{acc.summary()}", file=sys.stderr)
     return 0
 
 

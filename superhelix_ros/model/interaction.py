@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .coupling import PhaseResponse, Placement, Suspension
+from .coupling import ContactError, PhaseResponse, Placement, Suspension
 from .errors import SuperhelixError
 from .filament import FilamentSolver
 from .gait import Gait
@@ -253,7 +253,13 @@ class CoupledMotion:
         poses = [s.pose for s in self.starts]
         times, track = [0.0], [list(poses)]
         for i in range(steps):
-            poses = self.step(i * dt, poses, dt)
+            try:
+                poses = self.step(i * dt, poses, dt)
+            except ContactError as err:
+                if i == 0:
+                    raise
+                raise ContactError(f"{err}; met at t = {i * dt / PERIOD:.4g} periods, after "
+                                   f"{i} of {steps} steps") from None
             if progress is not None:
                 progress(1)
             if (i + 1) % every == 0 or i + 1 == steps:

@@ -101,6 +101,9 @@ class _Run:
         for start in starts:
             if start.gait not in solvers:
                 result = swim(start.gait)
+                if result.accuracy is not None and not result.accuracy.converged:
+                    raise SuperhelixError(f"a swimmer's gait cannot be certified alone: "
+                                          f"{result.accuracy.summary()}")
                 solvers[start.gait] = result.solver
                 gaits.append(start.gait)
         scales = {(g.k_m, g.c_m) for g in gaits}
