@@ -196,9 +196,13 @@ def test_figures_rerun_reuses_the_sweeps(figures):
 def test_ctrl_c_keeps_finished_rows_and_records_no_failures(tmp_path):
     out = tmp_path / "interrupted.csv"
     longer = [a if a != "R=1:4:7" else "R=1:8:29" for a in SWEEP]  # 58 points
+    inherited = signal.getsignal(signal.SIGINT)  # what the child would start with
     proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros", *longer, "--out", str(out),
                              "--workers", "2"], stderr=subprocess.PIPE,
-                            stdout=subprocess.DEVNULL, text=True, start_new_session=True)
+                            stdout=subprocess.DEVNULL, text=True, start_new_session=True,
+                            # a terminal's Ctrl-C reaches a process whose SIGINT is default,
+                            # whatever the test process (or an earlier test) set for itself
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and len(read_rows(out)[0]) < 3:
@@ -208,7 +212,7 @@ def test_ctrl_c_keeps_finished_rows_and_records_no_failures(tmp_path):
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (inherited, err[-500:])
     assert "interrupted" in err and "Traceback" not in err
     rows = read_rows(out)[0]
     assert 3 <= len(rows) < 58 and all(r["status"] == "ok" for r in rows)
