@@ -257,7 +257,7 @@ def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOL
 def cmd_interact(args: argparse.Namespace) -> int:
     """``superhelix interact``: several swimmers (and a wall) coupled through the fluid."""
     from .layouts import load_layout, side_by_side
-    from .model.interaction import CoupledMotion
+    from .model.interaction import CoupledMotion, certify_gaits
 
     check_tolerance(args.tol)
     CoupledMotion.check_settings(args.steps_per_period, args.periods)  # before any solve
@@ -278,12 +278,9 @@ def cmd_interact(args: argparse.Namespace) -> int:
         gait, _, _ = _gait_from_args(args)
         count = args.count if args.count is not None else 1 if args.spacing is None else 2
         starts, wall = side_by_side(gait, count, args.spacing, args.wall_distance)
-    solvers, accuracy = {}, []
-    for start in starts:  # each distinct gait at its certified resolution
-        if start.gait not in solvers:
-            result = swim(start.gait, tol=args.tol)
-            solvers[start.gait] = result.solver
-            accuracy.append(result.accuracy)
+    results = certify_gaits(starts, args.tol)  # each distinct gait at its certified resolution
+    solvers = {gait: r.solver for gait, r in results.items()}
+    accuracy = [r.accuracy for r in results.values()]
     motion = CoupledMotion(starts, wall, steps_per_period=args.steps_per_period,
                            coupling=args.coupling, solvers=solvers)
     bar = None if args.json or not sys.stderr.isatty() else ProgressBar(1.0)

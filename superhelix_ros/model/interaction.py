@@ -32,16 +32,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .accuracy import TOLERANCE
+from .certify import swim
 from .coupling import ContactError, PhaseResponse, Placement, Suspension
 from .errors import SuperhelixError
 from .filament import FilamentSolver
 from .gait import Gait
 from .kinematics import GAUSS, Pose, magnus_step, rkmk_steps, rotation_z, se3_exp
 from .solvers import make_solver
-from .swimming import PERIOD, body_twist
+from .swimming import PERIOD, SwimResult, body_twist
 from .wall import Wall
 
-__all__ = ["SwimmerStart", "InteractionRun", "CoupledMotion", "MAX_CACHE_BYTES",
+__all__ = ["SwimmerStart", "InteractionRun", "CoupledMotion", "certify_gaits", "MAX_CACHE_BYTES",
            "MAX_STEPS", "MAX_SPIN_PER_STEP"]
 
 #: Memory the cached phase responses may take (bytes).
@@ -294,6 +296,17 @@ class CoupledMotion:
         mean = [(p[-1] - p[0]) / span for p in positions]
         return InteractionRun(times, positions, quats, mean, error, n, self.solves,
                               time.perf_counter() - started, self.closest)
+
+
+def certify_gaits(starts: Sequence[SwimmerStart], tol: float = TOLERANCE
+                  ) -> dict[Gait, SwimResult]:
+    """Each distinct gait of ``starts`` swum alone and certified to ``tol`` (in the order
+    met): its solver (``result.solver``) is the resolution the coupled run should use."""
+    results: dict[Gait, SwimResult] = {}
+    for start in starts:
+        if start.gait not in results:
+            results[start.gait] = swim(start.gait, tol=tol)
+    return results
 
 
 def _response_bytes(response: PhaseResponse) -> int:

@@ -41,8 +41,8 @@ from msg_adapters.state import odometry, pose_stamped, twist_stamped
 
 from ..arguments import OneLineParser
 from ..layouts import load_layout, side_by_side
-from ..model import Scales, SuperhelixError, gait_from, swim
-from ..model.interaction import CoupledMotion, SwimmerStart
+from ..model import Scales, SuperhelixError, gait_from
+from ..model.interaction import CoupledMotion, SwimmerStart, certify_gaits
 from ..model.swimming import PERIOD
 from ..model.wall import Wall
 from .process import parse_args, run
@@ -97,15 +97,13 @@ class _Run:
     def _prepare(self, values: dict[str, Any]) -> None:
         starts, wall = _layout(values)
         steps = values["steps_per_period"]
-        solvers, gaits = {}, []
-        for start in starts:
-            if start.gait not in solvers:
-                result = swim(start.gait)
-                if result.accuracy is not None and not result.accuracy.converged:
-                    raise SuperhelixError(f"a swimmer's gait cannot be certified alone: "
-                                          f"{result.accuracy.summary()}")
-                solvers[start.gait] = result.solver
-                gaits.append(start.gait)
+        results = certify_gaits(starts)
+        for result in results.values():
+            if result.accuracy is not None and not result.accuracy.converged:
+                raise SuperhelixError(f"a swimmer's gait cannot be certified alone: "
+                                      f"{result.accuracy.summary()}")
+        solvers = {gait: r.solver for gait, r in results.items()}
+        gaits = list(results)
         scales = {(g.k_m, g.c_m) for g in gaits}
         if len(scales) > 1:
             raise SuperhelixError("the swimmers have different physical scales (species): "
