@@ -294,6 +294,7 @@ def cmd_interact(args: argparse.Namespace) -> int:
     length = lengths[0]
     closest = run.closest if np.isfinite(run.closest) else None  # alone, nothing is near
     span = float(run.times[-1])
+    error = run.error + run.far_error
     swimmers = [{"U_mean": u.tolist(), "start": p[0].tolist(), "end": p[-1].tolist(),
                  "end_orientation": q[-1].tolist()}
                 for u, p, q in zip(run.mean_velocity, run.positions, run.quaternions,
@@ -304,11 +305,12 @@ def cmd_interact(args: argparse.Namespace) -> int:
             "wall": None if wall is None else {"point": wall.point.tolist(),
                                                "normal": wall.normal.tolist()},
             "periods": span / (2 * np.pi), "steps_per_period": run.steps_per_period,
-            "coupling": args.coupling, "error": run.error, "closest": closest,
+            "coupling": args.coupling, "error": error, "closest": closest,
             "body_length": length, "body_lengths": lengths, "solves": run.solves,
             "wall_time": run.seconds,
             "accuracy": {"single_swimmer": single, "converged": converged,
-                         "end_position": run.error}}, allow_nan=False))
+                         "end_position": error, "steps": run.error,
+                         "far_field": run.far_error}}, allow_nan=False))
         return 0
     where = "no wall"
     if wall is not None:
@@ -327,9 +329,9 @@ def cmd_interact(args: argparse.Namespace) -> int:
     if closest is not None:
         print(f"closest      {closest:.4g} (smallest gap met, to the wall or between two "
               "filaments; for filaments far apart a lower bound)")
-    print(f"accuracy     end positions to {run.error:.1e} (steps halved); each swimmer alone "
-          f"to {single:.1e} relative ({'converged' if converged else 'NOT converged'} to "
-          f"{args.tol:g})")
+    print(f"accuracy     end positions to {error:.1e} (steps halved {run.error:.1e}, far-field "
+          f"rule {run.far_error:.1e}); each swimmer alone to {single:.1e} relative "
+          f"({'converged' if converged else 'NOT converged'} to {args.tol:g})")
     print(f"cost         {run.solves} coupled solves in {run.seconds:.3f} s")
     for acc in accuracy:
         if not acc.converged:

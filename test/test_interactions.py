@@ -14,6 +14,8 @@ import pytest
 from superhelix_ros.model import SuperhelixError
 from superhelix_ros.model.coupling import (
     ContactError,
+    FarRule,
+    PhaseResponse,
     Placement,
     Suspension,
     dipole_flow,
@@ -96,6 +98,54 @@ def test_iterative_coupled_solve_matches_the_dense_direct_solve(culicoides):
         scale = np.abs(b.U).max() + np.abs(b.Omega).max()
         assert np.abs(a.U - b.U).max() + np.abs(a.Omega - b.Omega).max() < 1e-8 * scale
         assert np.abs(a.f - b.f).max() < 1e-8 * np.abs(b.f).max()
+
+
+def test_a_far_rule_keeps_the_total_force_and_interpolates_polynomials_exactly(culicoides):
+    response = PhaseResponse(culicoides, 0.3)
+    rule = FarRule(culicoides, response.snap, 48)
+    f = response.free_force
+    total = (response.snap.w[:, None] * f).sum(axis=0)
+    assert np.abs(rule.gather(f).sum(axis=0) - total).max() < 1e-12 * np.abs(total).max()
+    half = 0.5 * culicoides.disc.length
+    coefficients = np.random.default_rng(3).normal(size=48)  # degree 47 < 48 nodes
+    u = np.polynomial.legendre.leggauss(48)[0]
+    values = rule.spread @ np.polynomial.legendre.legval(u, coefficients)
+    exact = np.polynomial.legendre.legval(response.snap.sp / half - 1.0, coefficients)
+    assert np.abs(values - exact).max() < 1e-10 * np.abs(exact).max()
+    assert np.abs(rule.X - culicoides.curve.evaluate(half * (u + 1.0), 0.3)[0]).max() == 0
+
+
+@pytest.mark.parametrize("species, spacing, height", [
+    ("culicoides_melleus", 0.3, 0.3), ("culicoides_melleus", 1.0, 0.5),
+    ("culicoides_melleus", None, 0.1), ("culicoides_melleus", 0.2, None),
+    ("tenebrio_molitor", 0.3, 0.3)])
+def test_far_rules_change_the_coupled_twists_by_less_than_5e_6_of_their_size(species, spacing,
+                                                                             height):
+    solver = make_solver(preset(species, "opposite"))
+    L = solver.length0
+    placements = [Placement(solver, 0.0)]
+    if spacing is not None:
+        placements.append(Placement(solver, 0.9, position=np.array([spacing * L, 0.0, 0.0])))
+    wall = None if height is None else Wall(np.array([-height * L, 0, 0]), np.array([1.0, 0, 0]))
+    fast = Suspension(placements, wall)
+    used = [b.rows.nodes for row in fast.coupling for b in row
+            if b is not None and b.rows is not None]
+    assert used and max(used) <= 0.6 * solver.disc.size  # coarse rules did the work
+    full = Suspension(placements, wall, far_field=False).solve().solutions
+    alone = Suspension(placements[:1]).solve().solutions[0]
+    for a, b in zip(fast.solve().solutions, full, strict=True):
+        twist, reference = np.r_[a.U, a.Omega], np.r_[b.U, b.Omega]
+        assert np.linalg.norm(twist - reference) < 5e-6 * np.linalg.norm(reference)
+    effect = np.r_[full[0].U - alone.U, full[0].Omega - alone.Omega]  # a coupling is there
+    assert np.linalg.norm(effect) > 1e-4 * np.linalg.norm(np.r_[alone.U, alone.Omega])
+
+
+def test_near_contact_the_full_rule_is_kept(culicoides):
+    L = culicoides.length0
+    near = Suspension([Placement(culicoides, 0.0),
+                       Placement(culicoides, 0.9, position=np.array([0.05 * L, 0, 0]))])
+    assert near.closest < 0.05 * L  # a few filament radii
+    assert near.coupling[0][1].rows is None and near.coupling[0][1].cols is None
 
 
 def test_coupled_grand_resistance_is_symmetric_and_positive_definite(culicoides):
@@ -209,6 +259,23 @@ def test_coupling_once_per_step_agrees_with_every_stage_within_its_error_estimat
     # the wall and the neighbour do change the motion, by far more than the estimates
     assert np.abs(step.positions[0][-1] - free.positions[0][-1]).max() > 100 * step.error
     assert step.solves < stage.solves
+
+
+def test_a_run_bounds_what_the_far_rules_move_the_end_positions_by():
+    gait = _culicoides_gait()
+    L = make_solver(gait).length0
+    starts = [SwimmerStart(gait),
+              SwimmerStart(gait, Pose(np.array([0.3 * L, 0, 0]), np.array([1.0, 0, 0, 0])),
+                           phase=1.0)]
+    wall = Wall(np.array([-0.2 * L, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    fast = CoupledMotion(starts, wall, steps_per_period=8).run(1.0)
+    full = CoupledMotion(starts, wall, steps_per_period=8, far_field=False).run(1.0)
+    assert full.far_error == 0.0 and fast.far_error > 0.0
+    for k in range(2):
+        moved = np.abs(fast.positions[k][-1] - full.positions[k][-1]).max()
+        assert moved <= fast.far_error
+    travel = np.abs(full.positions[0][-1] - full.positions[0][0]).max()
+    assert fast.far_error < 1e-4 * travel
 
 
 def test_coupled_motion_refuses_bad_settings_a_head_and_a_start_in_contact():

@@ -27,24 +27,37 @@ Heads are not coupled yet: a swimmer with a head is refused.
 
 from __future__ import annotations
 
+import functools
 import math
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from scipy.sparse.linalg import LinearOperator, gmres
 
 from .errors import SuperhelixError
-from .filament import FilamentSolver, Solution, rigid_modes
+from .filament import FilamentSolver, Snapshot, Solution, rigid_modes
 from .wall import Wall, blake_image, rotated, stokeslet, wall_green
 
 __all__ = ["Placement", "PhaseResponse", "CoupledResult", "Suspension", "ContactError",
-           "MIN_GAP_RADII", "dipole_flow"]
+           "FarRule", "MIN_GAP_RADII", "dipole_flow"]
 
 #: Closest approach allowed between two filaments, or of a filament to the wall, in filament
 #: radii: the point-force (Stokeslet) picture of a neighbour's flow is off by O((a/d)²), a few
 #: per cent at this gap. Contact itself is outside the model.
 MIN_GAP_RADII = 5.0
+#: Far interactions on coarse rules (docs/model.md §9.1): each filament's side of a kernel
+#: across a gap d is interpolated along its parameter from the fewest Gauss–Legendre nodes
+#: that interpolate ``1/|X(s') - p|`` to ``FAR_TOL`` (relative to its largest value) for probe
+#: points p at distance d from the centreline; where that takes more than ``FAR_MAX_SHARE``
+#: of the solver's own nodes (near contact), the full rule is used.
+FAR_TOL = 3e-5
+FAR_MAX_SHARE = 0.6
+#: The node counts tried (each a multiple of 8, about 15 % apart).
+FAR_LADDER = (16, 24, 32, 40, 48, 56, 64, 80, 96, 112, 128, 152, 176, 200, 232, 264, 304,
+              352, 400, 464, 536, 616, 712, 816, 944, 1088)
 
 
 class ContactError(SuperhelixError):
@@ -100,6 +113,52 @@ class PhaseResponse:
         self.free_force = forces[:, :, 6]
         self.size = 3 * self.snap.X.shape[0]
         self._alone: np.ndarray | None = None
+        #: far rules by gap bin (None: the full rule)
+        self._far: dict[int, FarRule | None] = {}
+
+    def far_rule(self, gap: float) -> FarRule | None:
+        """The far rule for sources or targets on this swimmer across ``gap`` (see
+        :data:`FAR_TOL`; gaps binned down to powers of 2^(1/4) of its length, each bin's rule
+        found once), or None where the full rule is needed."""
+        if not gap > 0:
+            return None
+        k = math.floor(4.0 * math.log2(gap / self.snap.L))
+        if k not in self._far:
+            self._far[k] = self._far_search(k)
+        return self._far[k]
+
+    def _far_search(self, k: int) -> FarRule | None:
+        """The rule of the fewest nodes of :data:`FAR_LADDER` that passes the probes at the
+        gap of bin k (found by bisection: the interpolation error falls with the nodes)."""
+        snap = self.snap
+        probes = _probes(snap.X, snap.tangent, snap.L * 2.0 ** (k / 4.0))
+        exact = 1.0 / np.sqrt(((snap.X[:, None, :] - probes[None]) ** 2).sum(axis=2))
+        scale = FAR_TOL * np.abs(exact).max()
+        limit = FAR_MAX_SHARE * snap.X.shape[0]
+        ladder = [n for n in FAR_LADDER if n <= limit]
+
+        def passing(n: int) -> FarRule | None:
+            rule = FarRule(self.solver, snap, n)
+            near = 1.0 / np.sqrt(((rule.X[:, None, :] - probes[None]) ** 2).sum(axis=2))
+            return rule if np.abs(rule.spread @ near - exact).max() <= scale else None
+
+        hints = _FAR_HINTS.setdefault(self.solver, {})
+        hint = hints.get(k)
+        if hint is not None and hint in ladder:  # the count found at another phase
+            rule = passing(hint)
+            if rule is not None:
+                return rule
+        found = None
+        lo, hi = 0, len(ladder)  # the first passing count is in ladder[lo:hi], or none
+        while lo < hi:
+            mid = (lo + hi) // 2
+            rule = passing(ladder[mid])
+            if rule is not None:
+                found, hi = rule, mid
+            else:
+                lo = mid + 1
+        hints[k] = None if found is None else found.nodes
+        return found
 
     @property
     def alone(self) -> np.ndarray:
@@ -108,6 +167,65 @@ class PhaseResponse:
         if self._alone is None:
             self._alone = np.linalg.solve(self.resist, self.rhs)
         return self._alone
+
+
+#: The node counts far rules were found with, per solver and gap bin: tried first at other
+#: phases (each still checked by the probes).
+_FAR_HINTS: weakref.WeakKeyDictionary[FilamentSolver, dict[int, int | None]] = (
+    weakref.WeakKeyDictionary())
+
+
+class FarRule:
+    """A coarse rule on one swimmer at one phase for its far interactions (docs/model.md
+    §9.1): ``nodes`` Gauss–Legendre nodes on the solver's parameter interval, the body
+    positions ``X`` there (from the curve), and ``spread`` (Q × n), the Lagrange basis of
+    those nodes at the solver's nodes. A flow known at the rule's nodes is interpolated to
+    the solver's by ``spread``; a force density f on the solver's nodes acts through the
+    interpolated kernel as the point forces ``spreadᵀ (w f)`` at the rule's nodes
+    (anterpolation: the total force is kept exactly, its moments as far as the interpolated
+    centreline is exact)."""
+
+    def __init__(self, solver: FilamentSolver, snap: Snapshot, nodes: int) -> None:
+        u, bary = _gauss(nodes)
+        half = 0.5 * solver.disc.length
+        self.nodes = nodes
+        self.X = solver.curve.evaluate(half * (u + 1.0), snap.t)[0]
+        diff = snap.sp[:, None] / half - 1.0 - u[None, :]
+        hit = diff == 0.0
+        diff[hit] = 1.0
+        terms = bary / diff
+        spread = terms / terms.sum(axis=1, keepdims=True)
+        rows = hit.any(axis=1)
+        spread[rows] = hit[rows]
+        self.spread = spread
+        self.weights = snap.w
+
+    def gather(self, f: np.ndarray) -> np.ndarray:
+        """Node force densities (Q, 3) as the point forces at the rule's nodes (n, 3)."""
+        return self.spread.T @ (self.weights[:, None] * f)
+
+
+@functools.cache
+def _gauss(nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss–Legendre nodes on [-1, 1] and their barycentric weights (Wang & Xiang):
+    ``(-1)^j sqrt((1 - u_j²) w_j)``."""
+    u, weights = np.polynomial.legendre.leggauss(nodes)
+    return u, (-1.0) ** np.arange(nodes) * np.sqrt((1.0 - u**2) * weights)
+
+
+def _probes(X: np.ndarray, tangent: np.ndarray, gap: float, count: int = 16) -> np.ndarray:
+    """Probe points at distance ``gap`` from the centreline X: at ``count`` nodes spread
+    along it, four directions normal to the tangent; those nearer than 0.9 gap to another
+    part of it dropped (unless that leaves none)."""
+    index = np.linspace(0, X.shape[0] - 1, count).round().astype(int)
+    t = tangent[index]
+    helper = np.where(np.abs(t[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    e1 = np.cross(t, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(t, e1)
+    points = np.concatenate([X[index] + gap * e for e in (e1, -e1, e2, -e2)])
+    far = np.sqrt(((points[:, None, :] - X[None]) ** 2).sum(axis=2)).min(axis=1) >= 0.9 * gap
+    return points[far] if far.any() else points
 
 
 class _Member:
@@ -122,7 +240,7 @@ class _Member:
         self.position = np.asarray(placement.position, float).reshape(3)
         self.load = np.zeros(6) if placement.load is None else np.asarray(placement.load,
                                                                           float)
-        self.solver = response.solver
+        self.solver, self.response = response.solver, response
         self.snap, self.force, self.modes = response.snap, response.force, response.modes
         self.resist, self.rhs = response.resist, response.rhs + self.load
         self.mode_forces, self.free_force = response.mode_forces, response.free_force
@@ -161,16 +279,19 @@ class Suspension:
     :data:`MIN_GAP_RADII` radii."""
 
     def __init__(self, placements: Sequence[Placement], wall: Wall | None = None,
-                 responses: Callable[[FilamentSolver, float], PhaseResponse] = PhaseResponse
-                 ) -> None:
+                 responses: Callable[[FilamentSolver, float], PhaseResponse] = PhaseResponse,
+                 far_field: bool = True) -> None:
         if not placements:
             raise SuperhelixError("a suspension needs at least one swimmer")
         self.members = [_Member(p, responses(p.solver, p.t)) for p in placements]
         self.wall = wall
+        self.far_field = far_field
+        self._gaps: dict[tuple[int, int], float] = {}
         self._check_gaps()
         n = len(self.members)
-        #: K_ij kernels (3, 3, Q_i, Q_j), body components, or None
-        self.coupling: list[list[np.ndarray | None]] = [[None] * n for _ in range(n)]
+        #: K_ij kernels (3, 3, P_i, S_j), body components, with the far rules (None: the
+        #: solver's nodes) of their targets on i and sources on j; or None
+        self.coupling: list[list[_Block | None]] = [[None] * n for _ in range(n)]
         for i in range(n):
             for j in range(i, n):
                 self._blocks(i, j)
@@ -184,6 +305,7 @@ class Suspension:
             radius = m.solver.curve.radius
             if self.wall is not None:
                 height = float(self.wall.height(m.lab).min())
+                self._gaps[i, i] = 2.0 * height  # to its own image
                 self.closest = min(self.closest, height)
                 if height < MIN_GAP_RADII * radius:
                     where = (f"comes within {height:.3g} of the wall" if height >= 0 else
@@ -194,6 +316,7 @@ class Suspension:
                         "(contact is outside the model)")
             for j in range(i + 1, len(members)):
                 gap = _closest(m.lab, members[j].lab, m.reach, members[j].reach)
+                self._gaps[i, j] = gap
                 self.closest = min(self.closest, gap)
                 least = MIN_GAP_RADII * max(radius, members[j].solver.curve.radius)
                 if gap < least:
@@ -203,37 +326,78 @@ class Suspension:
                         "outside the model)")
 
     def _blocks(self, i: int, j: int) -> None:
-        """The kernels of ``K_ij`` and ``K_ji`` (i <= j), component-major (3, 3, Q_i, Q_j) in
+        """The kernels of ``K_ij`` and ``K_ji`` (i <= j), component-major (3, 3, P_i, S_j) in
         the body frames (the source weights are applied with the forces), from one
         evaluation: Stokes flow is reciprocal, ``G(x, y) = G(y, x)ᵀ``, so ``K_ji`` is a
-        transposed view. Nothing when i = j without a wall."""
-        a, b = self.members[i], self.members[j]
-        if self.wall is not None:
-            G = wall_green(a.lab, b.lab, self.wall, i != j, a.rotation, b.rotation)
-        elif i != j:
-            G = rotated(stokeslet(a.lab, b.lab), a.rotation, b.rotation)
-        else:
+        transposed view. With ``far_field``, each side on its :class:`FarRule` across the
+        pair's gap where it has one. Nothing when i = j without a wall."""
+        if i == j and self.wall is None:
             return
-        self.coupling[i][j] = G
+        a, b = self.members[i], self.members[j]
+        rows = cols = None
+        if self.far_field:
+            gap = self._gaps[i, j]
+            rows, cols = a.response.far_rule(gap), b.response.far_rule(gap)
+        x = a.lab if rows is None else a.position + rows.X @ a.rotation.T
+        y = b.lab if cols is None else b.position + cols.X @ b.rotation.T
+        if self.wall is not None:
+            G = wall_green(x, y, self.wall, i != j, a.rotation, b.rotation)
+        else:
+            G = rotated(stokeslet(x, y), a.rotation, b.rotation)
+        P, S = G.shape[2], G.shape[3]
+        matrix = G.transpose(0, 2, 1, 3).reshape(3 * P, 3 * S)
+        self.coupling[i][j] = _Block(matrix, rows, cols)
         if i != j:
-            self.coupling[j][i] = G.transpose(1, 0, 3, 2)
+            self.coupling[j][i] = _Block(matrix.T, cols, rows)
 
     def flows(self, forces: Sequence[np.ndarray]) -> list[np.ndarray]:
         """The ambient flow ``u_i`` (Q_i, 3; body i components) of the force densities
         ``forces`` (fluid on filament j, body j components) of the other swimmers and the
-        wall images: ``u_i = -(1/8π) Σ_j K_ij f_j``."""
-        loads = [(m.snap.w[:, None] * f) for m, f in zip(self.members, forces, strict=True)]
+        wall images: ``u_i = -(1/8π) Σ_j K_ij f_j`` (through the far rules where they are
+        used)."""
+        loads: dict[tuple[int, int], np.ndarray] = {}  # by source and its rule
         out = []
         for i, m in enumerate(self.members):
-            u = np.zeros((3, m.size // 3))
-            for j, load in enumerate(loads):
-                G = self.coupling[i][j]
-                if G is not None:
-                    for c in range(3):
-                        for d in range(3):
-                            u[c] += G[c, d] @ load[:, d]
-            out.append(u.T / (-8.0 * math.pi))
+            sums: dict[int, tuple[FarRule | None, np.ndarray]] = {}  # by target rule
+            for j, f in enumerate(forces):
+                block = self.coupling[i][j]
+                if block is None:
+                    continue
+                matrix, rows, cols = block
+                key = (j, id(cols))
+                load = loads.get(key)
+                if load is None:
+                    load = (self.members[j].snap.w[:, None] * f if cols is None
+                            else cols.gather(f))
+                    load = loads[key] = load.T.reshape(-1)
+                v = matrix @ load
+                if id(rows) in sums:
+                    v = v + sums[id(rows)][1]
+                sums[id(rows)] = (rows, v)
+            u = np.zeros((m.size // 3, 3))
+            for rows, v in sums.values():
+                v = v.reshape(3, -1).T
+                u += v if rows is None else rows.spread @ v
+            out.append(u / (-8.0 * math.pi))
         return out
+
+    def _kernel(self, i: int, j: int) -> np.ndarray | None:
+        """``K_ij`` as the node-major matrix (3Q_i × 3Q_j) from node forces of j (weights
+        included) to node flows of i, or None."""
+        block = self.coupling[i][j]
+        if block is None:
+            return None
+        matrix, rows, cols = block
+        P, S = matrix.shape[0] // 3, matrix.shape[1] // 3
+        G = matrix.reshape(3, P, 3, S).transpose(0, 2, 1, 3)
+        if cols is None:
+            G = G * self.members[j].snap.w
+        K = _node_major(G)
+        if rows is not None:
+            K = np.kron(rows.spread, np.eye(3)) @ K
+        if cols is not None:
+            K = K @ np.kron(cols.spread.T * cols.weights, np.eye(3))
+        return K
 
     def _split(self, vector: np.ndarray) -> list[np.ndarray]:
         edges = np.cumsum([0] + [m.size for m in self.members])
@@ -293,8 +457,8 @@ class Suspension:
             rows = slice(edges[i], edges[i + 1])
             system[rows, rows] += A
             for j, (_, _, interp) in enumerate(maps):
-                if self.coupling[i][j] is not None:
-                    K = _node_major(self.coupling[i][j] * self.members[j].snap.w)
+                K = self._kernel(i, j)
+                if K is not None:
                     system[rows, edges[j]:edges[j + 1]] += proj @ K @ interp
         return system, [(proj, interp) for _, proj, interp in maps], edges
 
@@ -361,6 +525,16 @@ class Suspension:
         return centre, np.einsum("q,qj,qk->jk", w, F, m.lab - centre)
 
 
+class _Block(NamedTuple):
+    """A coupling kernel as the matrix (3P × 3S) with rows (component, target) and columns
+    (component, source), and the far rules of its targets and sources (None: the solver's
+    nodes)."""
+
+    matrix: np.ndarray
+    rows: FarRule | None
+    cols: FarRule | None
+
+
 def dipole_flow(points: np.ndarray, centre: np.ndarray, moment: np.ndarray) -> np.ndarray:
     """Far flow of a force- and torque-free filament (docs/model.md §9):
     ``u_i = -(1/8π) ∂_k G_ij(x - x₀) D_jk``, with ``∂_k G_ij(r) = (δ_ij r_k - δ_ik r_j -
@@ -383,13 +557,31 @@ def _node_major(G: np.ndarray) -> np.ndarray:
 
 
 def _closest(a: np.ndarray, b: np.ndarray, reach_a: tuple[np.ndarray, float],
-             reach_b: tuple[np.ndarray, float]) -> float:
-    """Smallest distance between two point sets; with their bounding spheres (centre,
-    radius), a lower bound when the spheres are far apart (what the gap checks need: the
-    exact value only near contact)."""
-    bound = float(np.linalg.norm(reach_a[0] - reach_b[0])) - reach_a[1] - reach_b[1]
-    if bound > 0.05 * (reach_a[1] + reach_b[1]):
+             reach_b: tuple[np.ndarray, float], stride: int = 8) -> float:
+    """Smallest distance between two chains of points; a lower bound when they are far apart
+    (what the gap checks and the far rules need: the exact value only near contact). From
+    their bounding spheres (centre, radius) when they are farther apart than their radii;
+    else from every ``stride``-th point of each less half the longest arc between them
+    (every point lies within it of one of them) unless that is near contact."""
+    reach = reach_a[1] + reach_b[1]
+    bound = float(np.linalg.norm(reach_a[0] - reach_b[0])) - reach
+    if bound > reach:
         return bound
+    bound = _least_distance(a[::stride], b[::stride]) - 0.5 * (_longest_chord(a, stride)
+                                                               + _longest_chord(b, stride))
+    if bound > 0.05 * reach:
+        return bound
+    return _least_distance(a, b)
+
+
+def _least_distance(a: np.ndarray, b: np.ndarray) -> float:
     d = a[:, None, :] - b[None, :, :]
     return float(np.sqrt(np.einsum("psa,psa->ps", d, d).min()))
 
+
+def _longest_chord(points: np.ndarray, stride: int) -> float:
+    """The longest span of the chain between two consecutive kept points (its arc along the
+    nodes), every ``stride``-th point kept and the last."""
+    steps = np.sqrt(((points[1:] - points[:-1]) ** 2).sum(axis=1))
+    arcs = np.add.reduceat(steps, np.arange(0, steps.size, stride)) if steps.size else steps
+    return float(arcs.max()) if arcs.size else 0.0

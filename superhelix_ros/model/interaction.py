@@ -80,6 +80,7 @@ class InteractionRun:
     solves: int
     seconds: float
     closest: float
+    far_error: float = 0.0
 
     def end_poses(self) -> list[Pose]:
         """The last pose of every swimmer."""
@@ -92,11 +93,14 @@ class CoupledMotion:
     module docstring. ``steps_per_period`` (even, >= 4) sets the step; ``coupling`` how
     often the coupled solve is taken (:meth:`step`); ``tol`` the coupled solve's relative
     residual; ``solvers`` a solver per gait (e.g. at its certified resolution; default
-    :func:`~.solvers.make_solver`'s)."""
+    :func:`~.solvers.make_solver`'s); ``far_field`` whether far interactions go through the
+    coarse rules of :class:`~.coupling.FarRule` (their effect is measured by
+    :meth:`far_field_error`)."""
 
     def __init__(self, starts: Sequence[SwimmerStart], wall: Wall | None = None,
                  steps_per_period: int = 8, coupling: str = "step", tol: float = 1e-8,
-                 solvers: Mapping[Gait, FilamentSolver] | None = None) -> None:
+                 solvers: Mapping[Gait, FilamentSolver] | None = None,
+                 far_field: bool = True) -> None:
         if coupling not in ("step", "stage"):
             raise SuperhelixError(f"coupling = {coupling!r}: allowed 'step' or 'stage'")
         self.check_settings(steps_per_period)
@@ -106,6 +110,7 @@ class CoupledMotion:
         self.starts = list(starts)
         self.wall = wall
         self.tol = tol
+        self.far_field = far_field
         self.steps_per_period = steps_per_period
         known, solvers = solvers, {}
         for start in self.starts:
@@ -194,16 +199,19 @@ class CoupledMotion:
         """Swimmer i's arc length at its nodes at model time t."""
         return self._response(self._solvers[i], t + self.starts[i].phase).snap.s
 
-    def coupled(self, t: float, poses: Sequence[Pose]) -> list[np.ndarray]:
+    def coupled(self, t: float, poses: Sequence[Pose], far_field: bool | None = None
+                ) -> list[np.ndarray]:
         """Every swimmer's body twist at model time t in the poses ``poses`` (their body
-        frames), from one coupled solve."""
+        frames), from one coupled solve (far interactions on the coarse rules unless
+        ``far_field`` is False; default: the motion's setting)."""
         placements = []
         for start, solver, kc, pose in zip(self.starts, self._solvers, self._kc, poses,
                                            strict=True):
             phase = t + start.phase
             turn = pose.rotation @ rotation_z(-kc * phase) if kc else pose.rotation
             placements.append(Placement(solver, phase, turn, pose.x))
-        suspension = Suspension(placements, self.wall, responses=self._response)
+        suspension = Suspension(placements, self.wall, responses=self._response,
+                                far_field=self.far_field if far_field is None else far_field)
         self.closest = min(self.closest, suspension.closest)
         result = suspension.solve(tol=self.tol)
         self.solves += 1
@@ -239,6 +247,17 @@ class CoupledMotion:
         return [magnus_step(pose, lambda tau, i=i: gauss[0][i] if tau < t + 0.5 * dt
                             else gauss[1][i], t, dt) for i, pose in enumerate(poses)]
 
+    def far_field_error(self, t: float, poses: Sequence[Pose]) -> float:
+        """What the far rules change at time t in ``poses``: the largest over swimmers of
+        ``|ΔU| + |ΔΩ| ℓ/2`` (ℓ its centreline's length), between the coupled solve with and
+        without them (0 when none is used): a velocity, model lengths per model time."""
+        if not self.far_field:
+            return 0.0
+        fast, full = self.coupled(t, poses), self.coupled(t, poses, far_field=False)
+        return max(float(np.linalg.norm(a[:3] - b[:3])
+                         + 0.5 * solver.length0 * np.linalg.norm(a[3:] - b[3:]))
+                   for a, b, solver in zip(fast, full, self._solvers, strict=True))
+
     # ------------------------------------------------------------------ runs
     def _steps(self, periods: float, n: int) -> int:
         """Steps of the error estimate's run (n/2 a period): at least one; the run itself
@@ -273,7 +292,9 @@ class CoupledMotion:
             progress: Callable[[int, int], None] | None = None) -> InteractionRun:
         """``periods`` beat periods (rounded to whole steps of n/2 a period), about
         ``samples`` poses kept, and the error estimate from the same run at half the steps
-        (see the module docstring); ``progress(done, total)`` after every step of both."""
+        (see the module docstring); ``progress(done, total)`` after every step of both.
+        ``far_error`` bounds what the far rules move the end positions by: the larger
+        :meth:`far_field_error` of the start and the end, times the run's time."""
         started = time.perf_counter()
         n = self.steps_per_period
         coarse_steps = self._steps(periods, n)  # both runs span the same time
@@ -294,8 +315,10 @@ class CoupledMotion:
         quats = [np.array([poses[i].q for poses in track]) for i in range(len(self.starts))]
         span = times[-1]
         mean = [(p[-1] - p[0]) / span for p in positions]
+        far = span * max(self.far_field_error(0.0, track[0]),
+                         self.far_field_error(span, track[-1]))
         return InteractionRun(times, positions, quats, mean, error, n, self.solves,
-                              time.perf_counter() - started, self.closest)
+                              time.perf_counter() - started, self.closest, far)
 
 
 def certify_gaits(starts: Sequence[SwimmerStart], tol: float = TOLERANCE

@@ -117,7 +117,8 @@ class _Run:
         self.t = 0.0
         self.dt = PERIOD / steps
         self.body_length = solvers[first].length0
-        self.motion.coupled(0.0, self.poses)  # the start is checked for contact now
+        # the start checked for contact now, and what the far rules change there
+        self.far_error = self.motion.far_field_error(0.0, self.poses)
         self.twists = [self.motion.alone(i, 0.0) for i in range(len(starts))]
         self.error = ""
 
@@ -337,7 +338,9 @@ class SwarmNode(Node):
             "cost_per_step_ms": self._cost * 1e3, "steps": self.steps,
             "coupled_solves": run.motion.solves, "sim_time_s": sim_now,
             "closest_gap_model": run.motion.closest, "body_length_model": run.body_length,
-            "accuracy": "per-step error not estimated live; superhelix interact gives the "
+            "far_field_velocity_error_model": run.far_error,
+            "accuracy": "far-field rules checked at the start (far_field_velocity_error_model); "
+                        "per-step error not estimated live: superhelix interact gives the "
                         "run's estimate (steps halved)"}))
 
     def close(self) -> None:

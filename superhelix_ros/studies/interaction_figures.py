@@ -65,7 +65,7 @@ def _heading_to_wall(q: np.ndarray, normal: np.ndarray, sense: float) -> float:
 def _rows(label: dict[str, Any], run: InteractionRun, value: Callable[[int], dict[str, float]]
           ) -> list[dict[str, Any]]:
     return [{**label, "time_periods": float(run.times[k] / (2 * math.pi)), **value(k),
-             "error_estimate": run.error, "closest": run.closest}
+             "error_estimate": run.error + run.far_error, "closest": run.closest}
             for k in range(len(run.times))]
 
 
