@@ -261,14 +261,10 @@ def cmd_interact(args: argparse.Namespace) -> int:
 
     check_tolerance(args.tol)
     CoupledMotion.check_settings(args.steps_per_period, args.periods)  # before any solve
-    heads = [f"--{k.replace('_', '-')}" for k in ("head_radius", "head_aspect", "head_gap")
-             if getattr(args, k) is not None]
-    if heads:
-        raise SuperhelixError(f"coupled swimmers with a head are not modelled yet: allowed no "
-                              f"{', '.join(heads)}")
     if args.config is not None:
         given = [f"--{k.replace('_', '-')}" for k in ("species", "chirality", "count",
-                                                       "spacing", "wall_distance", *GAIT_FIELDS)
+                                                       "spacing", "wall_distance", *GAIT_FIELDS,
+                                                       "head_radius", "head_aspect", "head_gap")
                  if getattr(args, k) is not None]
         if given:
             raise SuperhelixError(f"--config gives the whole layout: {', '.join(given)} would "
@@ -328,7 +324,7 @@ def cmd_interact(args: argparse.Namespace) -> int:
               f"{x1[2]:.5g})")
     if closest is not None:
         print(f"closest      {closest:.4g} (smallest gap met, to the wall or between two "
-              "filaments; for filaments far apart a lower bound)")
+              "swimmers; for swimmers far apart a lower bound)")
     print(f"accuracy     end positions to {error:.1e} (steps halved {run.error:.1e}, far-field "
           f"rule {run.far_error:.1e}); each swimmer alone to {single:.1e} relative "
           f"({'converged' if converged else 'NOT converged'} to {args.tol:g})")

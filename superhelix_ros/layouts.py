@@ -10,6 +10,8 @@ A layout file::
         position: [0, 0, 0]         # body origin, model lengths (default the origin)
         orientation: [1, 0, 0, 0]   # unit quaternion w, x, y, z (default the identity)
         phase: 0.0                  # start phase, rad (default 0)
+        head_radius: 3.0            # optional: a head (docs/model.md §8), with
+        head_aspect: 1.5            #   head_aspect (default 1) and head_gap (default 2a)
     wall:                           # optional: a no-slip plane
       point: [-100, 0, 0]
       normal: [1, 0, 0]             # into the fluid
@@ -26,6 +28,7 @@ import yaml
 
 from .model import GAIT_FIELDS, Chirality, SuperhelixError, gait_from
 from .model.gait import Gait
+from .model.head import Head
 from .model.interaction import SwimmerStart
 from .model.kinematics import Pose
 from .model.wall import Wall
@@ -36,7 +39,9 @@ __all__ = ["MAX_SWIMMERS", "MAX_EXTENT", "OPTIONS", "side_by_side", "load_layout
 MAX_SWIMMERS = 16
 #: Largest coordinate, spacing or wall distance (model lengths).
 MAX_EXTENT = 1e7
-_SWIMMER_KEYS = {"species", "chirality", "position", "orientation", "phase", *GAIT_FIELDS}
+_HEAD_KEYS = ("head_radius", "head_aspect", "head_gap")
+_SWIMMER_KEYS = {"species", "chirality", "position", "orientation", "phase", *GAIT_FIELDS,
+                 *_HEAD_KEYS}
 
 
 def _number(name: str, value: Any, lo: float = -math.inf, hi: float = math.inf) -> float:
@@ -112,9 +117,17 @@ def _swimmer(k: int, entry: Any) -> SwimmerStart:
     if missing:
         raise SuperhelixError(f"{where}: without species give the whole gait: missing "
                               f"{', '.join(missing)}")
+    head = {name: _number(f"{where}.{name}", entry[name]) for name in _HEAD_KEYS
+            if name in entry}
+    if head and "head_radius" not in head:
+        verb = "needs" if len(head) == 1 else "need"
+        raise SuperhelixError(f"{where}: {' and '.join(head)} {verb} head_radius")
     try:
         chirality = Chirality.parse(entry.get("chirality", "opposite"))
         gait = gait_from(species, chirality, **fields)
+        if head:
+            gait = gait.replace(head=Head(head["head_radius"], head.get("head_aspect", 1.0),
+                                          head.get("head_gap")))
     except (SuperhelixError, ValueError, TypeError) as err:
         raise SuperhelixError(f"{where}: {err}") from None
     position = _vector(f"{where}.position", entry.get("position", [0.0, 0.0, 0.0]))

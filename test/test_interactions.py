@@ -21,7 +21,7 @@ from superhelix_ros.model.coupling import (
     dipole_flow,
 )
 from superhelix_ros.model.geometry import StraightRod
-from superhelix_ros.model.head import Head
+from superhelix_ros.model.head import Head, head_flow_fields
 from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart
 from superhelix_ros.model.kinematics import Pose, quat_to_matrix
 from superhelix_ros.model.resolution import Resolution
@@ -148,6 +148,65 @@ def test_near_contact_the_full_rule_is_kept(culicoides):
     assert near.coupling[0][1].rows is None and near.coupling[0][1].cols is None
 
 
+@pytest.fixture(scope="module")
+def headed():
+    return make_solver(preset("culicoides_melleus", "opposite").replace(head=Head(3.0, 1.5)))
+
+
+def test_a_head_s_six_points_carry_its_singularities_and_read_its_faxen_terms(headed):
+    """The point forces ``C h`` on the head's axes at its rms radius ρ have the flow of
+    head_flow_fields (Stokeslet, source dipole, rotlet), the next terms O((ρ/d)⁴) of the
+    Stokeslet and O((ρ/d)²) of the rotlet; and ``Cᵀ`` of a flow there is its Faxén terms
+    (mean with the Laplacian, half the vorticity)."""
+    head = PhaseResponse(headed, 0.0).head
+    rng = np.random.default_rng(5)
+    h = rng.normal(size=6)
+    directions = rng.normal(size=(20, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    errors = []
+    for distance in (20.0, 40.0):
+        x = head.centre + distance * directions
+        exact = head_flow_fields(x, head.centre, headed.head) @ h
+        cluster = np.einsum("abps,sb->pa", stokeslet(x, head.points),
+                            (head.cluster @ h).reshape(6, 3)) / (8 * math.pi)
+        errors.append(np.abs(cluster - exact).max() / np.abs(exact).max())
+    assert errors[0] < 1e-3 and errors[0] / errors[1] > 6  # third order at least
+    # a linear flow u = W x + U: Faxén terms (U + W x_h, half the vorticity)
+    W, U = rng.normal(size=(3, 3)), rng.normal(size=3)
+    a = head.cluster.T @ (head.points @ W.T + U).reshape(-1)
+    vorticity = np.array([W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]])
+    assert np.allclose(a[:3], U + W @ head.centre, rtol=1e-12)
+    assert np.allclose(a[3:], 0.5 * vorticity, rtol=1e-12)
+
+
+def test_swimmers_with_heads_iterative_matches_direct_and_alone_matches_the_solver(headed,
+                                                                                  culicoides):
+    L = headed.length0
+    alone = headed.solve(0.3)
+    far = Suspension([Placement(headed, 0.3), Placement(headed, 0.3, position=np.array(
+        [1e4 * L, 0, 0]))], wall=Wall(np.array([-1e4 * L, 0, 0]), np.array([1.0, 0, 0])))
+    for result in (far.solve(), far.solve_direct()):
+        sol = result.solutions[0]
+        assert np.abs(sol.U - alone.U).max() < 1e-6 * np.abs(alone.U).max()
+        assert np.abs(sol.Omega - alone.Omega).max() < 1e-6 * np.abs(alone.Omega).max()
+        assert np.abs(sol.head_load - alone.head_load).max() < 1e-6 * np.abs(
+            alone.head_load).max()
+    near = Suspension([Placement(headed, 0.3),
+                       Placement(culicoides, 1.1, rotation=_tilted(),
+                                 position=np.array([0.3, 0.1, 0.2]) * L)],
+                      wall=Wall(np.array([-0.2 * L, 0.0, 0.0]), np.array([1.0, 0.1, 0.0])))
+    iterative, direct = near.solve(), near.solve_direct()
+    for a, b in zip(iterative.solutions, direct.solutions, strict=True):
+        scale = np.abs(b.U).max() + np.abs(b.Omega).max()
+        assert np.abs(a.U - b.U).max() + np.abs(a.Omega - b.Omega).max() < 1e-8 * scale
+    head = iterative.solutions[0].head_load
+    assert np.abs(head - direct.solutions[0].head_load).max() < 1e-8 * np.abs(head).max()
+    # the neighbour and the wall do act on the head
+    assert np.abs(head - alone.head_load).max() > 1e-4 * np.abs(head).max()
+    R = near.resistance()
+    assert np.abs(R - R.T).max() < 1e-8 * np.abs(R).max()
+
+
 def test_coupled_grand_resistance_is_symmetric_and_positive_definite(culicoides):
     """Lorentz reciprocity holds for the coupled filaments and their images as for one."""
     L = culicoides.solve(0.0).L
@@ -195,11 +254,10 @@ def test_rod_near_a_wall_has_the_katz_blake_paveri_fontana_drag_per_length():
         suspension = Suspension([Placement(solver, 0.0, rotation=along_x,
                                            position=np.array([0.0, 0.0, h]))],
                                 wall=Wall(np.zeros(3), np.array([0.0, 0.0, 1.0])))
-        galerkin, maps, _ = suspension._galerkin()
+        system, _, _, total, tables = suspension._system()  # the rod translating
+        coef = np.linalg.solve(system[:total, :total], -system[:total, total:total + 3])
+        f = np.einsum("qn,nak->qak", tables[0], coef.reshape(-1, 3, 3))
         member = suspension.members[0]
-        proj, interp = maps[0]
-        coef = np.linalg.solve(galerkin, -8 * math.pi * proj @ member.modes.reshape(-1, 6)[:, :3])
-        f = (interp @ coef).reshape(-1, 3, 3)
         mid = int(np.argmin(np.abs(member.snap.s - L / 2)))
         log = math.log(2 * h / a)
         assert -f[mid, 2, 2] == pytest.approx(2 * math.pi / log, rel=1e-3)  # along the rod
@@ -210,7 +268,7 @@ def test_rod_near_a_wall_has_the_katz_blake_paveri_fontana_drag_per_length():
 
 
 def test_contact_with_a_neighbour_or_the_wall_is_refused_with_the_gap_and_the_minimum(
-        culicoides):
+        culicoides, headed):
     radius = culicoides.curve.radius
     with pytest.raises(ContactError, match=r"swimmers 0 and 1 come within .* allowed >= 5 "
                                            r"filament radii"):
@@ -220,6 +278,13 @@ def test_contact_with_a_neighbour_or_the_wall_is_refused_with_the_gap_and_the_mi
     with pytest.raises(ContactError, match="swimmer 0 comes within .* of the wall"):
         Suspension([Placement(culicoides, 0.3)],
                    wall=Wall(np.array([lowest - radius, 0, 0]), np.array([1.0, 0, 0])))
+    below = headed.head_centre[2] - headed.head.polar  # the head's bottom, under the filament
+    with pytest.raises(ContactError, match="swimmer 0's head comes within .* of the wall"):
+        Suspension([Placement(headed, 0.3)],
+                   wall=Wall(np.array([0, 0, below - radius]), np.array([0, 0, 1.0])))
+    with pytest.raises(ContactError, match="swimmers 0 and 1 come within"):  # head to head
+        Suspension([Placement(headed, 0.3), Placement(headed, 0.3, position=np.array(
+            [2 * headed.head.polar + radius, 0, 0]))])
 
 
 # ---------------------------------------------------------------------------- time stepping
@@ -278,7 +343,7 @@ def test_a_run_bounds_what_the_far_rules_move_the_end_positions_by():
     assert fast.far_error < 1e-4 * travel
 
 
-def test_coupled_motion_refuses_bad_settings_a_head_and_a_start_in_contact():
+def test_coupled_motion_refuses_bad_settings_and_a_start_in_contact():
     gait = _culicoides_gait()
     with pytest.raises(SuperhelixError, match="steps_per_period = 5: allowed an even integer 4"):
         CoupledMotion([SwimmerStart(gait)], steps_per_period=5)
@@ -286,8 +351,6 @@ def test_coupled_motion_refuses_bad_settings_a_head_and_a_start_in_contact():
         CoupledMotion([SwimmerStart(gait)], coupling="often")
     with pytest.raises(SuperhelixError, match=r"c = 1e\+300: the body spins .* allowed <= 0.5"):
         CoupledMotion([SwimmerStart(gait.replace(c=1e300))])
-    with pytest.raises(SuperhelixError, match="with a head are not modelled yet"):
-        CoupledMotion([SwimmerStart(gait.replace(head=Head(2.0)))])
     with pytest.raises(SuperhelixError, match=r"periods = 0.01: allowed 0.25 to 25000 at 8"):
         CoupledMotion([SwimmerStart(gait)]).run(0.01)
     touching = [SwimmerStart(gait), SwimmerStart(gait)]  # the same place
@@ -313,7 +376,8 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
     layout.write_text("swimmers:\n  - species: tenebrio_molitor\n    chirality: same\n"
                       "  - species: culicoides_melleus\n    position: [900, 0, 0]\n"
                       "    orientation: [0.7071067811865476, 0.7071067811865476, 0, 0]\n"
-                      "    phase: 1.5\nwall: {point: [0, -300, 0], normal: [0, 1, 0]}\n")
+                      "    phase: 1.5\n    head_radius: 3\n"
+                      "wall: {point: [0, -300, 0], normal: [0, 1, 0]}\n")
     assert cli.main(["interact", "--config", str(layout), "--periods", "0.25"]) == 0
     out = capsys.readouterr().out
     assert "swimmer 1" in out and "wall through (0, -300, 0) normal (0, 1, 0)" in out
@@ -327,6 +391,10 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
         "swimmers:\n  - R: 7\n": r"swimmers\[0\]: without species give the whole gait",
         "swimmers:\n  - species: culicoides_melleus\n    colour: red\n":
             r"swimmers\[0\]: unknown key colour",
+        "swimmers:\n  - species: culicoides_melleus\n    head_aspect: 2\n":
+            r"swimmers\[0\]: head_aspect needs head_radius",
+        "swimmers:\n  - species: culicoides_melleus\n    head_radius: -1\n":
+            r"swimmers\[0\]: head_radius = -1 is out of range: allowed 0 < head_radius",
         "swimmers:\n  - species: culicoides_melleus\nwall: {point: [0, 0, 0]}\n":
             "allowed a mapping with point and normal",
         "swimmers: [\n": "malformed layout",
@@ -342,7 +410,7 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
                      "--json"]) == 0  # alone: no gap to report
     assert json.loads(capsys.readouterr().out)["closest"] is None
     for args, message in (
-            (["--config", str(layout), "--head-radius", "1"], "with a head are not modelled"),
+            (["--config", str(layout), "--head-radius", "1"], "--head-radius would do nothing"),
             (["--steps-per-period", "3"], "steps_per_period = 3: allowed an even integer 4"),
             (["--count", "3"], "--count = 3 needs --spacing"),
             (["--count", "17", "--spacing", "100"], "--count = 17: allowed 1 to 16"),

@@ -22,7 +22,11 @@ Two solutions of the same linear system:
 * :meth:`Suspension.solve_direct` – every swimmer's Galerkin unknowns and twist in one dense
   system (for checking).
 
-Heads are not coupled yet: a swimmer with a head is refused.
+A head (docs/model.md §8) is coupled through six points on its centre's axes at its root mean
+square radius ρ. Its load h (force and torque on the fluid) goes out as point forces ``C h``
+there, which reproduce its Stokeslet, source dipole and rotlet, images included; the next
+terms are O((ρ/d)⁴) of the Stokeslet and O((ρ/d)²) of the rotlet at distance d. The flow it
+meets there gives its Faxén terms ``a = Cᵀ u`` (the transpose, so reciprocity holds).
 """
 
 from __future__ import annotations
@@ -38,7 +42,8 @@ import numpy as np
 from scipy.sparse.linalg import LinearOperator, gmres
 
 from .errors import SuperhelixError
-from .filament import FilamentSolver, Snapshot, Solution, rigid_modes
+from .filament import FilamentSolver, HeadBalance, Snapshot, Solution
+from .head import faxen_rows, head_flow_fields
 from .wall import Wall, blake_image, rotated, stokeslet, wall_green
 
 __all__ = ["Placement", "PhaseResponse", "CoupledResult", "Suspension", "ContactError",
@@ -95,23 +100,21 @@ class PhaseResponse:
     the free right-hand side."""
 
     def __init__(self, solver: FilamentSolver, t: float) -> None:
-        if getattr(solver, "head", None) is not None:
-            raise SuperhelixError("coupled swimmers with a head are not modelled yet: "
-                                  "allowed head_radius = 0")
         if solver.model != "sbt":
             raise SuperhelixError(f"coupled swimmers need the non-local model: model = "
                                   f"{solver.model!r}, allowed 'sbt'")
         self.solver = solver
         self.snap = solver.snapshot(t)
         self.force = solver.force_operator(self.snap)
-        self.modes = rigid_modes(self.snap.X)
-        forces = self.force(np.concatenate([self.modes, self.snap.Xdot[:, :, None]], axis=2))
-        proj = np.einsum("q,qai,qaj->ij", self.snap.w, self.modes, forces)
-        self.resist = -proj[:, :6]
-        self.rhs = proj[:, 6]
+        self.modes, forces, self.resist, self.rhs, balance = solver.balance(self.snap,
+                                                                            self.force)
         self.mode_forces = forces[:, :, :6]
         self.free_force = forces[:, :, 6]
         self.size = 3 * self.snap.X.shape[0]
+        #: the head (None without): its elimination, the forces of its unit loads on the
+        #: filament, its Faxén rows and its six points (:class:`HeadPoints`)
+        self.head = None if balance is None else _HeadResponse(solver, self.snap, forces,
+                                                               balance)
         self._alone: np.ndarray | None = None
         #: far rules by gap bin (None: the full rule)
         self._far: dict[int, FarRule | None] = {}
@@ -244,31 +247,87 @@ class _Member:
         self.snap, self.force, self.modes = response.snap, response.force, response.modes
         self.resist, self.rhs = response.resist, response.rhs + self.load
         self.mode_forces, self.free_force = response.mode_forces, response.free_force
+        self.head = response.head
         self.size = response.size
         self.lab = self.position + self.snap.X @ rotation.T
+        #: the head's centre and points in the lab (None without)
+        self.head_lab = (None if self.head is None else
+                         (self.position + rotation @ self.head.centre,
+                          self.position + self.head.points @ rotation.T))
         centre = self.lab.mean(axis=0)
         #: bounding sphere (centre, radius) of the nodes
         self.reach = (centre, float(np.sqrt(((self.lab - centre) ** 2).sum(axis=1).max())))
 
-    def respond(self, u: np.ndarray, constant: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Force density and twist of this swimmer alone in the flow u (Q, 3): the linear
-        response to u, plus the free swimming when ``constant``."""
+    @property
+    def unknowns(self) -> int:
+        """Force density components, and the head's load."""
+        return self.size + (0 if self.head is None else 6)
+
+    def points(self, rule: FarRule | None) -> np.ndarray:
+        """The lab points where this swimmer's flow is felt and emitted: its nodes (or a far
+        rule's), then the head's six points."""
+        nodes = self.lab if rule is None else self.position + rule.X @ self.rotation.T
+        return nodes if self.head is None else np.concatenate([nodes, self.head_lab[1]])
+
+    def respond(self, u: np.ndarray, a: np.ndarray | None, constant: bool
+                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """Force density, head load and twist of this swimmer alone in the ambient flow u
+        (Q, 3) at its nodes, with the Faxén terms ``a`` (6) of that flow at the head: the linear
+        response, plus the free swimming when ``constant``. With a head (docs/model.md §9.1)
+        ``h = H ξ + h0 - A (Φ g + a)`` (g = F[-u], A = ``HeadBalance.ambient``), and the
+        balance gains ``-coupling·(-A (Φ g + a))``."""
         g = self.force(-u[:, :, None])[:, :, 0]
         rhs = np.einsum("q,qai,qa->i", self.snap.w, self.modes, g)
+        head = self.head
+        if head is not None:
+            extra = -head.balance.ambient @ (np.einsum("iqa,qa->i", head.faxen, g) + a)
+            rhs = rhs - head.balance.coupling @ extra
         if constant:
             rhs = rhs + self.rhs
             g = g + self.free_force
         xi = np.linalg.solve(self.resist, rhs)
-        return g + self.mode_forces @ xi, xi
+        f = g + self.mode_forces @ xi
+        if head is None:
+            return f, None, xi
+        h = head.balance.H @ xi + extra + (head.balance.h0 if constant else 0.0)
+        return f - head.forces @ h, h, xi
 
-    def solution(self, f: np.ndarray, xi: np.ndarray) -> Solution:
+    def solution(self, f: np.ndarray, h: np.ndarray | None, xi: np.ndarray) -> Solution:
         """The body-frame record (power with the velocity relative to the ambient flow left
-        out: the centreline's own velocity times the force)."""
+        out: the centreline's own velocity times the force, and the head's)."""
         snap = self.snap
         v = snap.Xdot + self.modes @ xi
         power = -float(np.einsum("q,qa,qa->", snap.w, v, f))
+        if h is None:
+            h = np.zeros(6)
+        else:
+            power += float(h @ (self.head.balance.T @ xi + self.head.balance.spin))
         return Solution(snap.t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L,
-                        power, resistance=self.resist)
+                        power, resistance=self.resist, head_load=h)
+
+
+class _HeadResponse:
+    """A head at one phase: its elimination (:class:`~.filament.HeadBalance`), the filament
+    forces of its unit loads (Q, 3, 6), its Faxén rows (6, Q, 3), its centre and its six
+    points in the body frame and the map ``C`` (18 × 6) of its load (force and torque on the
+    fluid) to point forces there (docs/model.md §9.1)."""
+
+    def __init__(self, solver: FilamentSolver, snap: Snapshot, forces: np.ndarray,
+                 balance: HeadBalance) -> None:
+        self.balance = balance
+        self.forces = forces[:, :, 7:13]
+        self.centre = np.asarray(solver.head_centre, float)
+        self.faxen = faxen_rows(snap.X, snap.w, self.centre, solver.head)
+        self.radius = solver.head.polar  # bounding sphere
+        rho = math.sqrt(solver.head.mean_square_radius)
+        offsets = rho * np.concatenate([np.eye(3), -np.eye(3)])
+        self.points = self.centre + offsets
+        # p_k = F/6 + T × r_k/(4ρ²) = F/6 - [r_k]× T/(4ρ²)
+        C = np.zeros((6, 3, 6))
+        C[:, :, :3] = np.eye(3) / 6.0
+        C[:, :, 3:] = -np.cross(offsets[:, None, :], np.eye(3)[None, :, :]).transpose(0, 2, 1) \
+            / (4.0 * rho**2)
+        self.cluster = C.reshape(18, 6)
 
 
 class Suspension:
@@ -298,24 +357,29 @@ class Suspension:
 
     def _check_gaps(self) -> None:
         members = self.members
-        #: the smallest distance between a filament and the wall, or a lower bound of the
-        #: smallest between two filaments when they are far apart (inf alone)
+        #: the smallest distance between a filament (or head) and the wall, or a lower bound
+        #: of the smallest between two swimmers when they are far apart (inf alone)
         self.closest = math.inf
         for i, m in enumerate(members):
             radius = m.solver.curve.radius
             if self.wall is not None:
                 height = float(self.wall.height(m.lab).min())
+                what = f"swimmer {i}"
+                if m.head is not None:
+                    head = float(self.wall.height(m.head_lab[0])) - m.head.radius
+                    if head < height:
+                        height, what = head, f"swimmer {i}'s head"
                 self._gaps[i, i] = 2.0 * height  # to its own image
                 self.closest = min(self.closest, height)
                 if height < MIN_GAP_RADII * radius:
                     where = (f"comes within {height:.3g} of the wall" if height >= 0 else
                              f"crosses the wall (a point {-height:.3g} behind it)")
                     raise ContactError(
-                        f"swimmer {i} {where}: allowed >= "
+                        f"{what} {where}: allowed >= "
                         f"{MIN_GAP_RADII:g} filament radii = {MIN_GAP_RADII * radius:.3g} "
                         "(contact is outside the model)")
             for j in range(i + 1, len(members)):
-                gap = _closest(m.lab, members[j].lab, m.reach, members[j].reach)
+                gap = _gap(m, members[j])
                 self._gaps[i, j] = gap
                 self.closest = min(self.closest, gap)
                 least = MIN_GAP_RADII * max(radius, members[j].solver.curve.radius)
@@ -326,11 +390,12 @@ class Suspension:
                         "outside the model)")
 
     def _blocks(self, i: int, j: int) -> None:
-        """The kernels of ``K_ij`` and ``K_ji`` (i <= j), component-major (3, 3, P_i, S_j) in
-        the body frames (the source weights are applied with the forces), from one
-        evaluation: Stokes flow is reciprocal, ``G(x, y) = G(y, x)ᵀ``, so ``K_ji`` is a
-        transposed view. With ``far_field``, each side on its :class:`FarRule` across the
-        pair's gap where it has one. Nothing when i = j without a wall."""
+        """The kernels of ``K_ij`` and ``K_ji`` (i <= j) between the points of each
+        (:meth:`_Member.points`) in the body frames (the source weights are applied with the
+        forces), from one evaluation: Stokes flow is reciprocal, ``G(x, y) = G(y, x)ᵀ``, so
+        ``K_ji`` is a transposed view. With ``far_field``, each filament on its
+        :class:`FarRule` across the pair's gap where it has one. Nothing when i = j without a
+        wall."""
         if i == j and self.wall is None:
             return
         a, b = self.members[i], self.members[j]
@@ -338,8 +403,7 @@ class Suspension:
         if self.far_field:
             gap = self._gaps[i, j]
             rows, cols = a.response.far_rule(gap), b.response.far_rule(gap)
-        x = a.lab if rows is None else a.position + rows.X @ a.rotation.T
-        y = b.lab if cols is None else b.position + cols.X @ b.rotation.T
+        x, y = a.points(rows), b.points(cols)
         if self.wall is not None:
             G = wall_green(x, y, self.wall, i != j, a.rotation, b.rotation)
         else:
@@ -350,16 +414,18 @@ class Suspension:
         if i != j:
             self.coupling[j][i] = _Block(matrix.T, cols, rows)
 
-    def flows(self, forces: Sequence[np.ndarray]) -> list[np.ndarray]:
-        """The ambient flow ``u_i`` (Q_i, 3; body i components) of the force densities
-        ``forces`` (fluid on filament j, body j components) of the other swimmers and the
-        wall images: ``u_i = -(1/8π) Σ_j K_ij f_j`` (through the far rules where they are
-        used)."""
+    def flows(self, forces: Sequence[tuple[np.ndarray, np.ndarray | None]]
+              ) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """The ambient flow of every swimmer, ``(u_i, a_i)``: ``u_i`` (Q_i, 3; body i
+        components) at its nodes and the Faxén terms ``a_i = Cᵀ u`` (6) at its head's points
+        (None without a head), of the force densities and head loads ``forces`` ((f_j, h_j);
+        fluid on filament, body j components) of the other swimmers and the wall images:
+        ``u_i = -(1/8π) Σ_j K_ij f_j`` (through the far rules where they are used)."""
         loads: dict[tuple[int, int], np.ndarray] = {}  # by source and its rule
         out = []
         for i, m in enumerate(self.members):
             sums: dict[int, tuple[FarRule | None, np.ndarray]] = {}  # by target rule
-            for j, f in enumerate(forces):
+            for j, (f, h) in enumerate(forces):
                 block = self.coupling[i][j]
                 if block is None:
                     continue
@@ -367,57 +433,80 @@ class Suspension:
                 key = (j, id(cols))
                 load = loads.get(key)
                 if load is None:
-                    load = (self.members[j].snap.w[:, None] * f if cols is None
-                            else cols.gather(f))
+                    source = self.members[j]
+                    load = (source.snap.w[:, None] * f if cols is None else cols.gather(f))
+                    if h is not None:  # the head's point forces on the fluid, C h
+                        load = np.concatenate([load, -(source.head.cluster @ h).reshape(6, 3)])
                     load = loads[key] = load.T.reshape(-1)
                 v = matrix @ load
                 if id(rows) in sums:
                     v = v + sums[id(rows)][1]
                 sums[id(rows)] = (rows, v)
             u = np.zeros((m.size // 3, 3))
+            at_head = np.zeros((6, 3))
             for rows, v in sums.values():
                 v = v.reshape(3, -1).T
+                if m.head is not None:
+                    at_head += v[-6:]
+                    v = v[:-6]
                 u += v if rows is None else rows.spread @ v
-            out.append(u / (-8.0 * math.pi))
+            a = None if m.head is None else m.head.cluster.T @ at_head.reshape(-1)
+            scale = -1.0 / (8.0 * math.pi)
+            out.append((u * scale, None if a is None else a * scale))
         return out
 
     def _kernel(self, i: int, j: int) -> np.ndarray | None:
-        """``K_ij`` as the node-major matrix (3Q_i × 3Q_j) from node forces of j (weights
-        included) to node flows of i, or None."""
+        """``K_ij`` as the node-major matrix from node-major loads of j (its node force
+        densities, weights not yet applied, then its head's point loads ``-C h``) to node-major
+        flows of i (at its nodes, then its head's points), or None."""
         block = self.coupling[i][j]
         if block is None:
             return None
         matrix, rows, cols = block
         P, S = matrix.shape[0] // 3, matrix.shape[1] // 3
         G = matrix.reshape(3, P, 3, S).transpose(0, 2, 1, 3)
+        source, target = self.members[j], self.members[i]
+        weights = np.ones(S)
         if cols is None:
-            G = G * self.members[j].snap.w
-        K = _node_major(G)
+            weights[:source.size // 3] = source.snap.w
+        K = _node_major(G * weights)
+        eye = np.eye(3)
         if rows is not None:
-            K = np.kron(rows.spread, np.eye(3)) @ K
+            K = _with_head(np.kron(rows.spread, eye), target.head is not None) @ K
         if cols is not None:
-            K = K @ np.kron(cols.spread.T * cols.weights, np.eye(3))
+            gather = np.kron(cols.spread.T * cols.weights, eye)
+            K = K @ _with_head(gather, source.head is not None)
         return K
 
-    def _split(self, vector: np.ndarray) -> list[np.ndarray]:
-        edges = np.cumsum([0] + [m.size for m in self.members])
-        return [vector[lo:hi].reshape(-1, 3) for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
+    def _split(self, vector: np.ndarray) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        edges = np.cumsum([0] + [m.unknowns for m in self.members])
+        out = []
+        for m, lo, hi in zip(self.members, edges[:-1], edges[1:], strict=True):
+            part = vector[lo:hi]
+            out.append((part[:m.size].reshape(-1, 3),
+                        None if m.head is None else part[m.size:]))
+        return out
+
+    @staticmethod
+    def _join(parts: Sequence[tuple[np.ndarray, np.ndarray | None, np.ndarray]]) -> np.ndarray:
+        return np.concatenate([np.concatenate([f.reshape(-1), [] if h is None else h])
+                               for f, h, _ in parts])
 
     def solve(self, tol: float = 1e-10, max_iterations: int = 200) -> CoupledResult:
-        """The coupled swimming by GMRES on the force densities (see the module docstring);
-        SuperhelixError when it does not reach ``tol`` (relative residual) in
-        ``max_iterations``."""
-        zero = [np.zeros((m.size // 3, 3)) for m in self.members]
-        base = [m.respond(u, True) for m, u in zip(self.members, zero, strict=True)]
-        f0 = np.concatenate([f.reshape(-1) for f, _ in base])
+        """The coupled swimming by GMRES on the force densities and head loads (see the
+        module docstring); SuperhelixError when it does not reach ``tol`` (relative
+        residual) in ``max_iterations``."""
+        base = [m.respond(np.zeros((m.size // 3, 3)), None if m.head is None else np.zeros(6),
+                          True) for m in self.members]
+        f0 = self._join(base)
         if len(self.members) == 1 and self.wall is None:
-            f, xi = base[0]
-            return CoupledResult([self.members[0].solution(f, xi)], 0, 0.0)
+            f, h, xi = base[0]
+            return CoupledResult([self.members[0].solution(f, h, xi)], 0, 0.0)
 
         def apply(vector: np.ndarray) -> np.ndarray:
             flows = self.flows(self._split(vector))
-            response = [m.respond(u, False)[0] for m, u in zip(self.members, flows, strict=True)]
-            return vector - np.concatenate([r.reshape(-1) for r in response])
+            return vector - self._join([m.respond(u, a, False)
+                                        for m, (u, a) in zip(self.members, flows, strict=True)])
 
         count = [0]
 
@@ -425,93 +514,128 @@ class Suspension:
             count[0] += 1
 
         n = f0.size
-        f, info = gmres(LinearOperator((n, n), matvec=apply), f0, rtol=tol, atol=0.0,
+        x, info = gmres(LinearOperator((n, n), matvec=apply), f0, rtol=tol, atol=0.0,
                         restart=min(n, 60), maxiter=max_iterations, callback=note,
                         callback_type="pr_norm")
-        residual = float(np.linalg.norm(apply(f) - f0) / max(np.linalg.norm(f0), 1e-300))
+        residual = float(np.linalg.norm(apply(x) - f0) / max(np.linalg.norm(f0), 1e-300))
         if info != 0 or not residual <= 10 * tol:
             raise SuperhelixError(f"the coupled solve did not converge: relative residual "
                                   f"{residual:.1e} after {count[0]} iterations, allowed <= "
                                   f"{tol:g} (swimmers too close for the iteration)")
-        flows = self.flows(self._split(f))
-        solutions = []
-        for m, u in zip(self.members, flows, strict=True):
-            fi, xi = m.respond(u, True)
-            solutions.append(m.solution(fi, xi))
+        flows = self.flows(self._split(x))
+        solutions = [m.solution(*m.respond(u, a, True))
+                     for m, (u, a) in zip(self.members, flows, strict=True)]
         return CoupledResult(solutions, count[0], residual)
 
-    def _galerkin(self) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
-        """Every swimmer's Galerkin unknowns in one dense operator, coupling included:
-        ``A_i c_i + Π_i Σ_j K_ij 𝒫_j c_j`` (Π_i: node velocities → tested coefficients,
-        ``Pwᵀ ⊗ I₃``; 𝒫_j: coefficients → node values, ``P ⊗ I₃``), with each swimmer's (Π, 𝒫)
-        and the offsets of its block."""
-        maps, sizes = [], []
+    def _system(self) -> tuple[np.ndarray, np.ndarray, list[int], int, list[np.ndarray]]:
+        """Every swimmer's Galerkin coefficients, head load and twist in one dense system
+        ``S x = b`` (docs/model.md §9.1): per swimmer the Galerkin rows
+        ``A c + 8π Π (V ξ - U_h h) + Π Σ_j K_ij L_j x_j = -8π Π Ẋ`` (Π: node velocities →
+        tested coefficients; L_j: its unknowns → node-major loads), the head's Faxén rows
+        ``h + R_h (Φ 𝒫 c - T ξ + Cᵀ u_head) = R_h s`` and the balance rows
+        ``(V w)ᵀ 𝒫 c - Tᵀ h = -E``. Also the offsets of each swimmer's (c, h) block and of the
+        twists, and each swimmer's Legendre table at its nodes."""
+        blocks = []
         for m in self.members:
             A, P = m.solver.galerkin_matrix(m.snap)
             Pw = P * m.snap.w[:, None]
-            maps.append((A, np.kron(Pw.T, np.eye(3)), np.kron(P, np.eye(3))))
-            sizes.append(A.shape[0])
-        edges = np.cumsum([0] + sizes)
-        system = np.zeros((edges[-1], edges[-1]))
-        for i, (A, proj, _) in enumerate(maps):
-            rows = slice(edges[i], edges[i + 1])
-            system[rows, rows] += A
-            for j, (_, _, interp) in enumerate(maps):
-                K = self._kernel(i, j)
-                if K is not None:
-                    system[rows, edges[j]:edges[j + 1]] += proj @ K @ interp
-        return system, [(proj, interp) for _, proj, interp in maps], edges
-
-    def solve_direct(self) -> CoupledResult:
-        """The same problem as one dense system in every swimmer's Galerkin coefficients and
-        twist (for checking :meth:`solve`; its cost grows as the cube of all unknowns)."""
-        galerkin, maps, edges = self._galerkin()
-        k, n = edges[-1], len(self.members)
-        system = np.zeros((k + 6 * n, k + 6 * n))
-        system[:k, :k] = galerkin
-        rhs = np.zeros(k + 6 * n)
-        for i, (m, (proj, interp)) in enumerate(zip(self.members, maps, strict=True)):
-            rows, twist = slice(edges[i], edges[i + 1]), slice(k + 6 * i, k + 6 * i + 6)
+            proj = np.kron(Pw.T, np.eye(3))  # (3M, 3Q)
+            interp = np.kron(P, np.eye(3))  # (3Q, 3M)
+            k = A.shape[0]
+            # unknowns (c, h) → node-major loads (3Q + 18)
+            load = np.zeros((m.size + (0 if m.head is None else 18), k + (0 if m.head is None
+                                                                           else 6)))
+            load[:m.size, :k] = interp
+            if m.head is not None:
+                load[m.size:, k:] = -m.head.cluster
+            blocks.append((A, proj, interp, load, k, P))
+        edges = np.cumsum([0] + [b[4] + (0 if m.head is None else 6)
+                                 for b, m in zip(blocks, self.members, strict=True)])
+        total = int(edges[-1])
+        n = len(self.members)
+        system = np.zeros((total + 6 * n, total + 6 * n))
+        rhs = np.zeros(total + 6 * n)
+        for i, (m, (A, proj, interp, _, k, _)) in enumerate(zip(self.members, blocks,
+                                                                strict=True)):
+            lo = int(edges[i])
+            rows, twist = slice(lo, lo + k), slice(total + 6 * i, total + 6 * i + 6)
             V = m.modes.reshape(-1, 6)
+            system[rows, rows] += A
             system[rows, twist] = 8.0 * math.pi * proj @ V
             rhs[rows] = -8.0 * math.pi * proj @ m.snap.Xdot.reshape(-1)
             system[twist, rows] = (V * np.repeat(m.snap.w, 3)[:, None]).T @ interp
             rhs[twist] = -m.load
+            head = m.head
+            if head is not None:
+                hrows = slice(lo + k, lo + k + 6)
+                Rh = m.solver.head.resistance()
+                flows = head_flow_fields(m.snap.X, head.centre, m.solver.head)
+                system[rows, hrows] = -8.0 * math.pi * proj @ flows.reshape(-1, 6)
+                system[hrows, hrows] += np.eye(6)
+                system[hrows, rows] = Rh @ head.faxen.reshape(6, -1) @ interp
+                system[hrows, twist] = -Rh @ head.balance.T
+                rhs[hrows] = Rh @ head.balance.spin
+                system[twist, hrows] = -head.balance.T.T
+            for j, (_, _, _, load, _, _) in enumerate(blocks):
+                K = self._kernel(i, j)
+                if K is None:
+                    continue
+                cols = slice(int(edges[j]), int(edges[j + 1]))
+                KL = K @ load
+                system[rows, cols] += proj @ KL[:m.size]
+                if head is not None:  # a = Cᵀ u_head, u = -(1/8π) K L x
+                    Rh = m.solver.head.resistance()
+                    system[hrows, cols] -= Rh @ head.cluster.T @ KL[m.size:] / (8.0 * math.pi)
+        tables = [b[5] for b in blocks]
+        return system, rhs, [int(e) for e in edges], total, tables
+
+    def _unpack(self, x: np.ndarray, edges: list[int], total: int, tables: list[np.ndarray]
+                ) -> list[tuple[np.ndarray, np.ndarray | None, np.ndarray]]:
+        """Per swimmer (f on its nodes, h, ξ) from the dense system's solution."""
+        out = []
+        for i, (m, P) in enumerate(zip(self.members, tables, strict=True)):
+            k = 3 * P.shape[1]
+            f = P @ x[edges[i]:edges[i] + k].reshape(-1, 3)
+            h = None if m.head is None else x[edges[i] + k:edges[i] + k + 6]
+            out.append((f, h, x[total + 6 * i:total + 6 * i + 6]))
+        return out
+
+    def solve_direct(self) -> CoupledResult:
+        """The same problem as one dense system in every swimmer's Galerkin coefficients,
+        head load and twist (for checking :meth:`solve`; its cost grows as the cube of all
+        unknowns)."""
+        system, rhs, edges, total, tables = self._system()
         x = np.linalg.solve(system, rhs)
-        solutions = [m.solution((interp @ x[edges[i]:edges[i + 1]]).reshape(-1, 3),
-                                x[k + 6 * i:k + 6 * i + 6])
-                     for i, (m, (_, interp)) in enumerate(zip(self.members, maps, strict=True))]
-        return CoupledResult(solutions, 0, 0.0)
+        parts = self._unpack(x, edges, total, tables)
+        return CoupledResult([m.solution(*part) for m, part in
+                              zip(self.members, parts, strict=True)], 0, 0.0)
 
     def resistance(self) -> np.ndarray:
         """The grand resistance (6N × 6N) of the swimmers frozen at their phases: rigid twists
         (body components, each about its own body origin) → force and torque each exerts on the
-        fluid, with every coupling and image (dense solve)."""
-        galerkin, maps, edges = self._galerkin()
-        n = len(self.members)
-        rhs = np.zeros((edges[-1], 6 * n))
-        for i, (m, (proj, _)) in enumerate(zip(self.members, maps, strict=True)):
-            rhs[edges[i]:edges[i + 1], 6 * i:6 * i + 6] = (-8.0 * math.pi * proj
-                                                            @ m.modes.reshape(-1, 6))
-        coef = np.linalg.solve(galerkin, rhs)
-        out = np.zeros((6 * n, 6 * n))
-        for i, (m, (_, interp)) in enumerate(zip(self.members, maps, strict=True)):
-            V = m.modes.reshape(-1, 6) * np.repeat(m.snap.w, 3)[:, None]
-            out[6 * i:6 * i + 6] = -V.T @ interp @ coef[edges[i]:edges[i + 1]]
-        return out
+        fluid (filament and head), with every coupling and image (dense solve)."""
+        system, _, _, total, _ = self._system()
+        inner = system[:total, :total]
+        coef = np.linalg.solve(inner, -system[:total, total:])  # per unit twist
+        # force and torque on the fluid: minus the balance rows' left-hand side
+        return -system[total:, :total] @ coef
 
     def flow_at(self, points: np.ndarray, result: CoupledResult) -> np.ndarray:
         """The lab flow at lab ``points`` (P, 3) in the fluid: the Stokeslets of every
-        swimmer's force density in ``result`` (their force on the fluid, ``-f``) and their wall
-        images, ``u = -(1/8π) Σ_j Σ_q w_q G(x, Y_jq) E_j f_jq``."""
+        swimmer's force density in ``result`` (their force on the fluid, ``-f``), its head's
+        point forces and their wall images,
+        ``u = -(1/8π) Σ_j Σ_q w_q G(x, Y_jq) E_j f_jq`` (the head's points with ``-C h``)."""
         points = np.asarray(points, float).reshape(-1, 3)
         u = np.zeros_like(points)
         for m, sol in zip(self.members, result.solutions, strict=True):
-            G = stokeslet(points, m.lab)
+            sources = m.points(None)
+            load = sol.f * m.snap.w[:, None]
+            if m.head is not None:
+                load = np.concatenate([load, -(m.head.cluster @ sol.head_load).reshape(6, 3)])
+            G = stokeslet(points, sources)
             if self.wall is not None:
-                G = G + blake_image(points, m.lab, self.wall)
-            lab_force = (sol.f @ m.rotation.T) * m.snap.w[:, None]
-            u -= np.einsum("abps,sb->pa", G, lab_force) / (8.0 * math.pi)
+                G = G + blake_image(points, sources, self.wall)
+            u -= np.einsum("abps,sb->pa", G, load @ m.rotation.T) / (8.0 * math.pi)
         return u
 
     def force_dipole(self, i: int, result: CoupledResult) -> tuple[np.ndarray, np.ndarray]:
@@ -547,6 +671,31 @@ def dipole_flow(points: np.ndarray, centre: np.ndarray, moment: np.ndarray) -> n
            - eye[None, None, :, :] * r[:, :, None, None]) / n[:, None, None, None] ** 3
           + 3 * np.einsum("pi,pj,pk->pijk", r, r, r) / n[:, None, None, None] ** 5)
     return -np.einsum("pijk,jk->pi", dG, moment) / (8.0 * math.pi)
+
+
+def _with_head(matrix: np.ndarray, head: bool) -> np.ndarray:
+    """A node map extended by the identity on a head's six points (18 components)."""
+    if not head:
+        return matrix
+    out = np.zeros((matrix.shape[0] + 18, matrix.shape[1] + 18))
+    out[:matrix.shape[0], :matrix.shape[1]] = matrix
+    out[matrix.shape[0]:, matrix.shape[1]:] = np.eye(18)
+    return out
+
+
+def _gap(a: _Member, b: _Member) -> float:
+    """The smallest gap between two swimmers, filaments and heads (a head as its bounding
+    sphere); a lower bound when they are far apart (see :func:`_closest`)."""
+    gap = _closest(a.lab, b.lab, a.reach, b.reach)
+    for x, y in ((a, b), (b, a)):
+        if x.head is not None:
+            centre = x.head_lab[0]
+            gap = min(gap, float(np.sqrt(((y.lab - centre) ** 2).sum(axis=1)).min())
+                      - x.head.radius)
+    if a.head is not None and b.head is not None:
+        gap = min(gap, float(np.linalg.norm(a.head_lab[0] - b.head_lab[0])) - a.head.radius
+                  - b.head.radius)
+    return gap
 
 
 def _node_major(G: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,7 +34,22 @@ from .quadrature import Discretisation
 from .resolution import GRADING, Resolution
 from .slenderness import drag_coefficients, log_parameter
 
-__all__ = ["Snapshot", "Solution", "FilamentSolver", "rigid_modes"]
+__all__ = ["Snapshot", "Solution", "FilamentSolver", "HeadBalance", "rigid_modes"]
+
+
+class HeadBalance(NamedTuple):
+    """The head eliminated at one instant: ``h = H ξ + h0`` (the load it exerts on the fluid,
+    force and torque about its centre), ``coupling`` (h → force and torque on the fluid about
+    the origin, the filament's share included), ``T`` (ξ → the head's rigid velocity),
+    ``spin`` (its spin relative to the frame) and ``ambient`` = ``(I - R_h Φ f_H)⁻¹ R_h``: an
+    ambient flow's Faxén terms a at the head add ``-ambient · a`` to h."""
+
+    H: np.ndarray
+    h0: np.ndarray
+    coupling: np.ndarray
+    T: np.ndarray
+    spin: np.ndarray
+    ambient: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -155,7 +171,8 @@ class FilamentSolver(ABC):
         proj = np.einsum("q,qai,qaj->ij", snap.w, modes, forces)
         return modes, forces, proj
 
-    def _head_response(self, snap: Snapshot, forces: np.ndarray, proj: np.ndarray):
+    def _head_response(self, snap: Snapshot, forces: np.ndarray, proj: np.ndarray
+                       ) -> HeadBalance | None:
         """Eliminate the head: ``h = H ξ + h_0`` and the head's part of R and b (see the
         module docstring), or None without a head."""
         if self.head is None:
@@ -172,7 +189,7 @@ class FilamentSolver(ABC):
         H = np.linalg.solve(lhs, Rh @ (T - Phi[:, :6]))
         h0 = np.linalg.solve(lhs, Rh @ (spin - Phi[:, 6]))
         coupling = proj[:, 7:13] + T.T  # head load → force and torque on the fluid about 0
-        return H, h0, coupling, T, spin
+        return HeadBalance(H, h0, coupling, T, spin, np.linalg.solve(lhs, Rh))
 
     def resistance(self, t: float = 0.0, modes: int | None = None) -> np.ndarray:
         """6×6 resistance matrix of the swimmer (filament and head): (U, Ω) → force and
@@ -180,19 +197,20 @@ class FilamentSolver(ABC):
         truncated to that many modes (for an error estimate)."""
         snap = self.snapshot(t)
         force = None if modes is None else self.force_operators(snap, (modes,))[0][0]
-        return self._balance(snap, force)[2]
+        return self.balance(snap, force)[2]
 
-    def _balance(self, snap: Snapshot, force):
-        """The rigid response, the swimmer's resistance R and the free right-hand side b of
-        ``R ξ = b + E`` (the head eliminated), and the head's elimination (None without)."""
+    def balance(self, snap: Snapshot, force=None):
+        """The rigid response (modes, their forces), the swimmer's resistance R and the free
+        right-hand side b of ``R ξ = b + E`` (the head eliminated), and the head's
+        :class:`HeadBalance` (None without), with the force operator ``force`` (default the
+        full resolution's)."""
         modes, forces, proj = self._rigid_response(snap, force)
         resist = -proj[:, :6]
         rhs = proj[:, 6].copy()
         head = self._head_response(snap, forces, proj)
         if head is not None:
-            H, h0, coupling, _, _ = head
-            resist = resist + coupling @ H
-            rhs -= coupling @ h0
+            resist = resist + head.coupling @ head.H
+            rhs -= head.coupling @ head.h0
         return modes, forces, resist, rhs, head
 
     def solve(self, t: float, load: np.ndarray | None = None) -> Solution:
@@ -212,7 +230,7 @@ class FilamentSolver(ABC):
 
     def _solve(self, snap: Snapshot, force, rcond: float, load: np.ndarray | None
                ) -> Solution:
-        modes, forces, resist, rhs, head = self._balance(snap, force)
+        modes, forces, resist, rhs, head = self.balance(snap, force)
         if load is not None:
             rhs += np.asarray(load, float)
         xi = np.linalg.solve(resist, rhs)
@@ -221,10 +239,9 @@ class FilamentSolver(ABC):
         head_load = np.zeros(6)
         head_power = head_scale = 0.0
         if head is not None:
-            H, h0, _, T, spin = head
-            head_load = H @ xi + h0
+            head_load = head.H @ xi + head.h0
             f = f - forces[:, :, 7:13] @ head_load
-            head_velocity = T @ xi + spin
+            head_velocity = head.T @ xi + head.spin
             head_power = float(head_load @ head_velocity)
             head_scale = float(np.abs(head_load) @ np.abs(head_velocity))
         power = -float(np.einsum("q,qa,qa->", snap.w, v, f)) + head_power

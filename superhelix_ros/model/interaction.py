@@ -58,7 +58,8 @@ MAX_STEPS = 200_000
 
 @dataclass(frozen=True)
 class SwimmerStart:
-    """A swimmer's gait (headless, SBT), start pose of its body frame and start phase."""
+    """A swimmer's gait (SBT, with or without a head), start pose of its body frame and start
+    phase."""
 
     gait: Gait
     pose: Pose = field(default_factory=Pose.identity)
@@ -114,9 +115,6 @@ class CoupledMotion:
         self.steps_per_period = steps_per_period
         known, solvers = solvers, {}
         for start in self.starts:
-            if start.gait.head is not None:
-                raise SuperhelixError("coupled swimmers with a head are not modelled yet: "
-                                      "allowed head_radius = 0")
             if start.gait not in solvers:
                 given = None if known is None else known.get(start.gait)
                 solvers[start.gait] = make_solver(start.gait) if given is None else given
