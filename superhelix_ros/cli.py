@@ -112,9 +112,6 @@ def _load_from_args(args: argparse.Namespace, gait: Gait) -> Load | None:
         raise SuperhelixError("a magnetic torque needs both --field and --moment")
     if args.field_frequency is not None and args.field is None:
         raise SuperhelixError("--field-frequency needs --field and --moment")
-    if args.periods is not None and not wrench and args.field is None:
-        raise SuperhelixError("--periods needs a load (--force, --torque or --field and "
-                              "--moment): free swimming is periodic, its mean is exact")
     if not wrench and args.field is None:
         return None
     if args.load_at == "head" and gait.head is None:
@@ -127,6 +124,31 @@ def _load_from_args(args: argparse.Namespace, gait: Gait) -> Load | None:
                 frame=args.load_frame or "lab", at_head=args.load_at == "head",
                 moment=vector("--moment", args.moment), field=vector("--field", args.field),
                 field_rate=args.field_frequency or 0.0)
+
+
+#: The load options (their argparse names).
+LOAD_OPTIONS = ("force", "torque", "load_frame", "load_at", "field", "moment",
+                "field_frequency")
+
+
+def _add_load_arguments(p: argparse.ArgumentParser, note: str) -> argparse._ArgumentGroup:
+    """The load options shared by simulate and interact (their group, for more)."""
+    loads = p.add_argument_group(
+        "loads", "dimensionless like the core (mu = 1): force in units of mu c_m/k_m, torque "
+        f"of mu c_m/k_m^2; {note}")
+    loads.add_argument("--force", metavar="FX,FY,FZ", help="external force on the swimmer")
+    loads.add_argument("--torque", metavar="TX,TY,TZ", help="external torque on the swimmer")
+    loads.add_argument("--load-frame", choices=LOAD_FRAMES,
+                       help="frame of --force and --torque (default lab)")
+    loads.add_argument("--load-at", choices=("origin", "head"),
+                       help="where the force acts (default the body origin)")
+    loads.add_argument("--field", metavar="BX,BY,BZ", help="uniform magnetic field (lab)")
+    loads.add_argument("--moment", metavar="MX,MY,MZ", help="magnetic moment (body frame); "
+                       "the torque is m x B")
+    loads.add_argument("--field-frequency", type=float, metavar="W",
+                       help="the field rotates about lab z at angular frequency W, rad per time "
+                            f"unit, |W| <= {MAX_FIELD_RATE:g} (default 0)")
+    return loads
 
 
 def parse_vector(option: str, text: str) -> np.ndarray:
@@ -144,6 +166,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """``superhelix simulate``: mean swimming of one gait, certified to ``--tol``."""
     gait, species, factor = _gait_from_args(args)
     load = _load_from_args(args, gait)
+    if load is None and args.periods is not None:
+        raise SuperhelixError("--periods needs a load (--force, --torque or --field and "
+                              "--moment): free swimming is periodic, its mean is exact")
     if load is not None:  # refuse a bad --periods before the solve
         args.periods = check_periods(10.0 if args.periods is None else args.periods)
     result = swim(gait, model=args.model, modes=args.modes, panels=args.panels,
@@ -264,7 +289,8 @@ def cmd_interact(args: argparse.Namespace) -> int:
     if args.config is not None:
         given = [f"--{k.replace('_', '-')}" for k in ("species", "chirality", "count",
                                                        "spacing", "wall_distance", *GAIT_FIELDS,
-                                                       "head_radius", "head_aspect", "head_gap")
+                                                       "head_radius", "head_aspect", "head_gap",
+                                                       *LOAD_OPTIONS)
                  if getattr(args, k) is not None]
         if given:
             raise SuperhelixError(f"--config gives the whole layout: {', '.join(given)} would "
@@ -272,8 +298,9 @@ def cmd_interact(args: argparse.Namespace) -> int:
         starts, wall = load_layout(args.config)
     else:
         gait, _, _ = _gait_from_args(args)
+        load = _load_from_args(args, gait)
         count = args.count if args.count is not None else 1 if args.spacing is None else 2
-        starts, wall = side_by_side(gait, count, args.spacing, args.wall_distance)
+        starts, wall = side_by_side(gait, count, args.spacing, args.wall_distance, load=load)
     results = certify_gaits(starts, args.tol)  # each distinct gait at its certified resolution
     solvers = {gait: r.solver for gait, r in results.items()}
     accuracy = [r.accuracy for r in results.values()]
@@ -683,21 +710,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="mean swimming of one gait")
     _add_gait_arguments(sim)
-    loads = sim.add_argument_group(
-        "loads", "dimensionless like the core (mu = 1): force in units of mu c_m/k_m, torque "
-        "of mu c_m/k_m^2; with a load the motion is run for --periods and its mean reported")
-    loads.add_argument("--force", metavar="FX,FY,FZ", help="external force on the swimmer")
-    loads.add_argument("--torque", metavar="TX,TY,TZ", help="external torque on the swimmer")
-    loads.add_argument("--load-frame", choices=LOAD_FRAMES,
-                       help="frame of --force and --torque (default lab)")
-    loads.add_argument("--load-at", choices=("origin", "head"),
-                       help="where the force acts (default the body origin)")
-    loads.add_argument("--field", metavar="BX,BY,BZ", help="uniform magnetic field (lab)")
-    loads.add_argument("--moment", metavar="MX,MY,MZ", help="magnetic moment (body frame); "
-                       "the torque is m x B")
-    loads.add_argument("--field-frequency", type=float, metavar="W",
-                       help="the field rotates about lab z at angular frequency W, rad per time "
-                            f"unit, |W| <= {MAX_FIELD_RATE:g} (default 0)")
+    loads = _add_load_arguments(sim, "with a load the motion is run for --periods and its "
+                                     "mean reported")
     loads.add_argument("--periods", type=float, metavar="P",
                        help=f"periods to run under the load, {MIN_PERIODS:g} to {MAX_PERIODS} "
                             "(default 10)")
@@ -772,6 +786,8 @@ def build_parser() -> argparse.ArgumentParser:
     inter.add_argument("--tol", type=float, default=TOLERANCE,
                        help=f"relative tolerance of each swimmer alone (default {TOLERANCE:g})")
     inter.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    _add_load_arguments(inter, "the same load on every side-by-side swimmer (with --config: "
+                               "each swimmer's load: in the file)")
     inter.set_defaults(func=cmd_interact)
     swp = sub.add_parser("sweep", help="resumable grid of gaits into a CSV file")
     swp.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:COUNT",

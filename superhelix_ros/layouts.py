@@ -12,6 +12,14 @@ A layout file::
         phase: 0.0                  # start phase, rad (default 0)
         head_radius: 3.0            # optional: a head (docs/model.md §8), with
         head_aspect: 1.5            #   head_aspect (default 1) and head_gap (default 2a)
+        load:                       # optional (docs/model.md §8): all keys optional
+          force: [0, 0, 0.5]        #   model units (mu = 1), in frame (lab or body)
+          torque: [0, 0, 0]
+          frame: lab
+          at: origin                #   or head: where the force acts
+          moment: [0, 1, 0]         #   a magnetic moment (body frame) in the lab field,
+          field: [0, 0, 0.1]        #   rotating about lab z at field_frequency (rad per
+          field_frequency: 0        #   time unit)
     wall:                           # optional: a no-slip plane
       point: [-100, 0, 0]
       normal: [1, 0, 0]             # into the fluid
@@ -31,6 +39,7 @@ from .model.gait import Gait
 from .model.head import Head
 from .model.interaction import SwimmerStart
 from .model.kinematics import Pose
+from .model.loads import Load
 from .model.wall import Wall
 
 __all__ = ["MAX_SWIMMERS", "MAX_EXTENT", "OPTIONS", "side_by_side", "load_layout"]
@@ -41,7 +50,8 @@ MAX_SWIMMERS = 16
 MAX_EXTENT = 1e7
 _HEAD_KEYS = ("head_radius", "head_aspect", "head_gap")
 _SWIMMER_KEYS = {"species", "chirality", "position", "orientation", "phase", *GAIT_FIELDS,
-                 *_HEAD_KEYS}
+                 *_HEAD_KEYS, "load"}
+_LOAD_KEYS = ("force", "torque", "frame", "at", "moment", "field", "field_frequency")
 
 
 def _number(name: str, value: Any, lo: float = -math.inf, hi: float = math.inf) -> float:
@@ -74,10 +84,12 @@ OPTIONS = {"count": "--count", "spacing": "--spacing", "wall_distance": "--wall-
 
 
 def side_by_side(gait: Gait, count: int, spacing: float, wall_distance: float | None,
-                 names: dict[str, str] = OPTIONS) -> tuple[list[SwimmerStart], Wall | None]:
+                 names: dict[str, str] = OPTIONS, load: Load | None = None
+                 ) -> tuple[list[SwimmerStart], Wall | None]:
     """``count`` copies of ``gait`` along x at ``spacing`` (swimmer k at x = k·spacing),
-    their axes along z, in phase; with ``wall_distance`` H the plane x = -H, normal +x.
-    ``names``: how messages name the three settings (options, or a node's parameters)."""
+    their axes along z, in phase, each under ``load``; with ``wall_distance`` H the plane
+    x = -H, normal +x. ``names``: how messages name the three settings (options, or a node's
+    parameters)."""
     n_count, n_spacing, n_wall = names["count"], names["spacing"], names["wall_distance"]
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_SWIMMERS:
         raise SuperhelixError(f"{n_count} = {count!r}: allowed 1 to {MAX_SWIMMERS}")
@@ -88,7 +100,7 @@ def side_by_side(gait: Gait, count: int, spacing: float, wall_distance: float | 
         raise SuperhelixError(f"{n_spacing} = {d!r}: allowed a positive distance, up to "
                               f"{MAX_EXTENT:g} model lengths")
     starts = [SwimmerStart(gait, Pose(np.array([k * d, 0.0, 0.0]),
-                                      np.array([1.0, 0.0, 0.0, 0.0])))
+                                      np.array([1.0, 0.0, 0.0, 0.0])), load=load)
               for k in range(count)]
     wall = None
     if wall_distance is not None:
@@ -137,7 +149,34 @@ def _swimmer(k: int, entry: Any) -> SwimmerStart:
         raise SuperhelixError(f"{where}.orientation = {q.tolist()} has norm {norm:.6g}: "
                               "allowed a unit quaternion (w, x, y, z)")
     phase = _number(f"{where}.phase", entry.get("phase", 0.0), -1e6, 1e6)
-    return SwimmerStart(gait, Pose(position, q / norm), phase)
+    load = None if entry.get("load") is None else _load(f"{where}.load", entry["load"], gait)
+    return SwimmerStart(gait, Pose(position, q / norm), phase, load)
+
+
+def _load(where: str, entry: Any, gait: Gait) -> Load:
+    """A swimmer's ``load:`` mapping (module docstring) as a :class:`~.model.loads.Load`."""
+    if not isinstance(entry, dict):
+        raise SuperhelixError(f"{where} = {entry!r}: allowed a mapping with force, torque, "
+                              "frame, at, moment, field, field_frequency")
+    unknown = sorted(set(map(str, entry)) - set(_LOAD_KEYS))
+    if unknown:
+        raise SuperhelixError(f"{where}: unknown key {', '.join(unknown)}: allowed "
+                              f"{', '.join(_LOAD_KEYS)}")
+    vectors = {name: _vector(f"{where}.{name}", entry[name])
+               for name in ("force", "torque", "moment", "field") if name in entry}
+    at = entry.get("at", "origin")
+    if at not in ("origin", "head"):
+        raise SuperhelixError(f"{where}.at = {at!r}: allowed origin or head")
+    if at == "head" and gait.head is None:
+        raise SuperhelixError(f"{where}.at = head needs a head (head_radius)")
+    if ("moment" in vectors) != ("field" in vectors):
+        raise SuperhelixError(f"{where}: a magnetic torque needs both field and moment")
+    rate = _number(f"{where}.field_frequency", entry.get("field_frequency", 0.0))
+    try:
+        return Load(frame=entry.get("frame", "lab"), at_head=at == "head", field_rate=rate,
+                    **vectors)
+    except SuperhelixError as err:
+        raise SuperhelixError(f"{where}: {err}") from None
 
 
 def load_layout(path: str | Path) -> tuple[list[SwimmerStart], Wall | None]:

@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pytest
 
-from superhelix_ros.model import SuperhelixError
+from superhelix_ros.model import SuperhelixError, swim
 from superhelix_ros.model.coupling import (
     ContactError,
     FarRule,
@@ -24,11 +24,12 @@ from superhelix_ros.model.geometry import StraightRod
 from superhelix_ros.model.head import Head, head_flow_fields
 from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart
 from superhelix_ros.model.kinematics import Pose, quat_to_matrix
+from superhelix_ros.model.loads import Load
 from superhelix_ros.model.resolution import Resolution
 from superhelix_ros.model.sbt import SbtSolver
 from superhelix_ros.model.solvers import make_solver
 from superhelix_ros.model.species import preset
-from superhelix_ros.model.swimming import integrate
+from superhelix_ros.model.swimming import Swimmer, SwimmerState, integrate
 from superhelix_ros.model.wall import Wall, blake_image, stokeslet
 
 
@@ -308,6 +309,63 @@ def test_far_swimmers_and_a_far_wall_move_as_the_free_swimmer_to_1e_6():
     assert run.error < 1e-4 * travel and run.closest > 0.9 * far
 
 
+def test_far_loaded_swimmers_move_as_the_single_swimmer_under_the_same_load():
+    """A lab-frame force, a body-frame torque and a rotating field on a moment: far apart,
+    every stage coupled, the coupled motion is the single swimmer's (integrate: the same load
+    in the force balance of every stage); once a step within its estimate."""
+    gait = _culicoides_gait()
+    load = Load(force=[3.0, 0.0, 1.0], torque=[20.0, 0.0, 50.0], frame="body",
+                moment=[0.0, 10.0, 0.0], field=[0.0, 0.0, 5.0], field_rate=0.3)
+    far = 1e8  # a loaded swimmer's Stokeslet decays as 1/d only
+    starts = [SwimmerStart(gait, load=load),
+              SwimmerStart(gait, Pose(np.array([far, 0.0, 0.0]), np.array([1.0, 0, 0, 0])),
+                           load=load)]
+    run = CoupledMotion(starts, steps_per_period=8, coupling="stage").run(1.0)
+    _, poses, _ = integrate(make_solver(gait), 2 * math.pi, 8, load=load)
+    _, free, _ = integrate(make_solver(gait), 2 * math.pi, 8)
+    travel = np.linalg.norm(poses[-1].x)
+    for k, offset in enumerate((0.0, far)):
+        end = run.positions[k][-1] - np.array([offset, 0.0, 0.0])
+        assert np.abs(end - poses[-1].x).max() < 1e-6 * travel
+        assert np.abs(run.quaternions[k][-1] - poses[-1].q).max() < 1e-6
+    assert np.abs(poses[-1].x - free[-1].x).max() > 0.05 * travel  # the load does act
+    step = CoupledMotion(starts, steps_per_period=8).run(1.0)
+    assert np.abs(step.positions[0][-1] - poses[-1].x).max() < 3 * step.error + 1e-6 * travel
+
+
+def test_a_loaded_swimmer_whose_body_turns_moves_as_the_node_s_swimmer():
+    """c ≠ 0: the body frame turns against the solve frame, and the moment is fixed in the
+    body (as for swimming.Swimmer, the node's stepper, on the same certified gait)."""
+    gait = _culicoides_gait().replace(c=0.2)
+    load = Load(force=[3.0, 0.0, 1.0], torque=[20.0, 0.0, 0.0], frame="body",
+                moment=[0.0, 10.0, 0.0], field=[0.0, 0.0, 5.0])
+    result = swim(gait)
+    swimmer = Swimmer(gait, result.signals)
+    ends = []
+    for given in (load, None):
+        run = CoupledMotion([SwimmerStart(gait, load=given)], steps_per_period=16,
+                            coupling="stage", solvers={gait: result.solver}).run(1.0)
+        state = SwimmerState(0.0, Pose.identity())
+        for _ in range(400):
+            state = swimmer.step(state, 2 * math.pi / 400, given)
+        ends.append((run.positions[0][-1], state.pose.x))
+        assert np.abs(run.quaternions[0][-1] - state.pose.q).max() < 1e-5
+    # what the load does (the swimmer's interpolated signals differ from solves by ~1e-4)
+    coupled, node = ends[0][0] - ends[1][0], ends[0][1] - ends[1][1]
+    assert np.linalg.norm(node) > 0.1 * np.linalg.norm(ends[1][1])
+    assert np.abs(coupled - node).max() < 1e-3 * np.linalg.norm(node)
+
+
+def test_a_load_beyond_the_limits_is_refused_with_its_size():
+    gait = _culicoides_gait()
+    with pytest.raises(SuperhelixError, match=r"swimmer 0: the load \|E\| = 1e\+06 would drive"):
+        CoupledMotion([SwimmerStart(gait, load=Load(force=[1e6, 0, 0]))])
+    with pytest.raises(SuperhelixError, match=r"swimmer 0: the load turns it by up to .* rad "
+                                              r"per step at 8 steps per period: allowed <= 0.5"):
+        CoupledMotion([SwimmerStart(gait, load=Load(moment=[0, 1.0, 0], field=[0, 0, 1.0],
+                                                    field_rate=9.0))])
+
+
 def test_coupling_once_per_step_agrees_with_every_stage_within_its_error_estimate():
     gait = _culicoides_gait()
     L = make_solver(gait).length0
@@ -372,11 +430,21 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
     assert first["start"] == [0.0, 0.0, 0.0] and second["start"] == [160.0, 0.0, 0.0]
     assert first["U_mean"][2] < 0 and data["accuracy"]["converged"]
     assert 0 < data["error"] < 1e-3 and data["closest"] < 80
+    code = cli.main(["interact", "--species", "culicoides_melleus", "--count", "2",
+                     "--spacing", "160", "--wall-distance", "80", "--force", "3,0,1",
+                     "--periods", "0.5", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    pushed = json.loads(out)["swimmers"]
+    for a, b in zip(pushed, data["swimmers"], strict=True):  # the force does push them
+        assert abs(a["U_mean"][0] - b["U_mean"][0]) > 1e-3
     layout = tmp_path / "pair.yaml"
     layout.write_text("swimmers:\n  - species: tenebrio_molitor\n    chirality: same\n"
                       "  - species: culicoides_melleus\n    position: [900, 0, 0]\n"
                       "    orientation: [0.7071067811865476, 0.7071067811865476, 0, 0]\n"
                       "    phase: 1.5\n    head_radius: 3\n"
+                      "    load: {force: [0, 0, 1], at: head, moment: [0, 1, 0],"
+                      " field: [1, 0, 0]}\n"
                       "wall: {point: [0, -300, 0], normal: [0, 1, 0]}\n")
     assert cli.main(["interact", "--config", str(layout), "--periods", "0.25"]) == 0
     out = capsys.readouterr().out
@@ -395,6 +463,16 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
             r"swimmers\[0\]: head_aspect needs head_radius",
         "swimmers:\n  - species: culicoides_melleus\n    head_radius: -1\n":
             r"swimmers\[0\]: head_radius = -1 is out of range: allowed 0 < head_radius",
+        "swimmers:\n  - species: culicoides_melleus\n    load: {force: [1, 0]}\n":
+            r"swimmers\[0\].load.force = \[1, 0\]: allowed a list of 3 numbers",
+        "swimmers:\n  - species: culicoides_melleus\n    load: {weight: 1}\n":
+            r"swimmers\[0\].load: unknown key weight",
+        "swimmers:\n  - species: culicoides_melleus\n    load: {force: [1, 0, 0], at: head}\n":
+            r"swimmers\[0\].load.at = head needs a head",
+        "swimmers:\n  - species: culicoides_melleus\n    load: {field: [1, 0, 0]}\n":
+            r"swimmers\[0\].load: a magnetic torque needs both field and moment",
+        "swimmers:\n  - species: culicoides_melleus\n    load: {force: [1e6, 0, 0]}\n":
+            r"swimmer 0: the load \|E\| = 1e\+06 would drive it",
         "swimmers:\n  - species: culicoides_melleus\nwall: {point: [0, 0, 0]}\n":
             "allowed a mapping with point and normal",
         "swimmers: [\n": "malformed layout",
@@ -416,7 +494,9 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
             (["--count", "17", "--spacing", "100"], "--count = 17: allowed 1 to 16"),
             (["--count", "2", "--spacing", "0.1"], "swimmers 0 and 1 come within"),
             (["--wall-distance", "-5"], "--wall-distance = -5.0 is out of range: allowed 0 to"),
-            (["--config", str(layout), "--count", "2"], "--config gives the whole layout")):
+            (["--config", str(layout), "--count", "2"], "--config gives the whole layout"),
+            (["--config", str(layout), "--force", "1,0,0"], "--force would do nothing"),
+            (["--field", "0,0,1"], "a magnetic torque needs both --field and --moment")):
         assert cli.main(["interact", "--species", "culicoides_melleus", *args]) == 2
         err = capsys.readouterr().err
         assert message in err and len(err.strip().splitlines()) == 1, (args, err)

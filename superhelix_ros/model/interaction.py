@@ -39,6 +39,7 @@ from .errors import SuperhelixError
 from .filament import FilamentSolver
 from .gait import Gait
 from .kinematics import GAUSS, Pose, magnus_step, rkmk_steps, rotation_z, se3_exp
+from .loads import MAX_LOAD_TWIST, Load, LoadError
 from .solvers import make_solver
 from .swimming import PERIOD, SwimResult, body_twist
 from .wall import Wall
@@ -58,12 +59,13 @@ MAX_STEPS = 200_000
 
 @dataclass(frozen=True)
 class SwimmerStart:
-    """A swimmer's gait (SBT, with or without a head), start pose of its body frame and start
-    phase."""
+    """A swimmer's gait (SBT, with or without a head), start pose of its body frame, start
+    phase and external ``load`` (docs/model.md §8; None: force- and torque-free)."""
 
     gait: Gait
     pose: Pose = field(default_factory=Pose.identity)
     phase: float = 0.0
+    load: Load | None = None
 
 
 @dataclass(frozen=True)
@@ -129,6 +131,9 @@ class CoupledMotion:
                     f"allowed <= {MAX_SPIN_PER_STEP:g} (a smaller |c| or more steps)")
         self._cache: dict[tuple[int, float], PhaseResponse] = {}
         self._cache_bytes = 0
+        for i, start in enumerate(self.starts):
+            if start.load is not None and start.load.active:
+                self._check_load(i, dt)
         self.solves = 0
         self.closest = math.inf
         self._delta: list[np.ndarray] | None = None
@@ -155,6 +160,28 @@ class CoupledMotion:
                                       f"{2 / steps_per_period:g} to "
                                       f"{MAX_STEPS / steps_per_period:g} at {steps_per_period} "
                                       "steps per period")
+
+    def _check_load(self, i: int, dt: float) -> None:
+        """LoadError when swimmer i's load would drive it (alone, at the phases of its first
+        step) faster than :data:`~.loads.MAX_LOAD_TWIST`, or turn it by more than
+        :data:`MAX_SPIN_PER_STEP` in a step."""
+        start, solver = self.starts[i], self._solvers[i]
+        size = start.load.magnitude(solver.head_centre)
+        drift = turn = 0.0
+        for g in (0.0, *GAUSS, 1.0):
+            mobility = np.linalg.inv(self._response(solver, start.phase + g * dt).resist)
+            drift = max(drift, float(np.linalg.norm(mobility, 2)))
+            turn = max(turn, float(np.linalg.norm(mobility[3:], 2)))
+        if not drift * size <= MAX_LOAD_TWIST:
+            raise LoadError(f"swimmer {i}: the load |E| = {size:.3g} would drive it at up to "
+                            f"{drift * size:.3g} (c_m, or rad per time unit): allowed <= "
+                            f"{MAX_LOAD_TWIST:g}, a load of at most {MAX_LOAD_TWIST / drift:.3g}"
+                            " (model units, mu = 1)")
+        spin = (turn * size + abs(start.load.field_rate)) * dt
+        if not spin <= MAX_SPIN_PER_STEP:
+            raise LoadError(f"swimmer {i}: the load turns it by up to {spin:.3g} rad per step at "
+                            f"{self.steps_per_period} steps per period: allowed <= "
+                            f"{MAX_SPIN_PER_STEP:g} (more steps or a weaker load)")
 
     # ------------------------------------------------------------------ the coupled twist
     def _response(self, solver, phase: float) -> PhaseResponse:
@@ -207,7 +234,15 @@ class CoupledMotion:
                                            strict=True):
             phase = t + start.phase
             turn = pose.rotation @ rotation_z(-kc * phase) if kc else pose.rotation
-            placements.append(Placement(solver, phase, turn, pose.x))
+            wrench = None
+            if start.load is not None and start.load.active:
+                # about the body origin in body components (the field at the run's time t),
+                # then into the solve frame (c = 0), like swimming.Swimmer
+                wrench = start.load.body_wrench(t, pose.rotation, solver.head_centre)
+                if kc:
+                    back = rotation_z(kc * phase)
+                    wrench = np.concatenate([back @ wrench[:3], back @ wrench[3:]])
+            placements.append(Placement(solver, phase, turn, pose.x, wrench))
         suspension = Suspension(placements, self.wall, responses=self._response,
                                 far_field=self.far_field if far_field is None else far_field)
         self.closest = min(self.closest, suspension.closest)
