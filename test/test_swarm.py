@@ -14,6 +14,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
+from std_srvs.srv import SetBool, Trigger
 from support.graph import Graph
 from support.monitor import TopicMonitor
 from visualization_msgs.msg import Marker
@@ -26,7 +27,7 @@ from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart
 from superhelix_ros.model.kinematics import Pose
 from superhelix_ros.model.swimming import PERIOD
 from superhelix_ros.model.wall import Wall
-from superhelix_ros.ros.qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS
+from superhelix_ros.ros.qos import CLOCK_QOS, CLOUD_QOS, SERVICE_QOS, STATE_QOS
 from superhelix_ros.ros.swarm import SwarmNode
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -168,3 +169,42 @@ def test_swarm_stops_a_run_that_meets_contact_and_stays_up(graph, tmp_path):
     assert client.wait_for_services(10.0)
     (res,) = graph.wait(client.set_parameters([Parameter("cloud_every", value=2)])).results
     assert res.successful
+    pause = mon.create_client(SetBool, "/swarm/pause", qos_profile=SERVICE_QOS)
+    reset = mon.create_client(Trigger, "/swarm/reset", qos_profile=SERVICE_QOS)
+    assert graph.call(pause, SetBool.Request(data=True)).success
+    assert graph.call(reset, Trigger.Request()).success  # the stop is cleared
+    assert not node.run.error and node.run.t == 0.0
+
+
+def test_swarm_pause_step_and_reset_work_as_on_the_single_swimmer_node(graph):
+    """Paused, the simulation time stands; ~/step advances one coupled step (refused unless
+    paused); ~/reset returns every swimmer to its start at t = 0, published at once."""
+    mon = graph.spin(TopicMonitor(_topics(2), context=graph.context))
+    node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
+        Parameter("spacing", value=100.0), Parameter("real_time_factor", value=1000.0)]))
+    pause = mon.create_client(SetBool, "/swarm/pause", qos_profile=SERVICE_QOS)
+    step = mon.create_client(Trigger, "/swarm/step", qos_profile=SERVICE_QOS)
+    reset = mon.create_client(Trigger, "/swarm/reset", qos_profile=SERVICE_QOS)
+    refused = graph.call(step, Trigger.Request())
+    assert not refused.success and "only while paused" in refused.message
+    assert mon.wait_for("/swimmer_1/pose", 3, timeout=60)
+    answer = graph.call(pause, SetBool.Request(data=True), timeout=30)
+    assert answer.success and answer.message.startswith("paused at t = ")
+    held = node.run.t
+    time.sleep(0.5)
+    assert node.run.t == held
+    for k in range(1, 3):
+        answer = graph.call(step, Trigger.Request(), timeout=30)
+        assert answer.success and "stepped to t = " in answer.message
+        assert node.run.t == pytest.approx(held + k * node.run.dt, rel=1e-12)
+    assert graph.call(pause, SetBool.Request(data=False)).success
+    assert Graph.until(lambda: node.run.t > held + 3 * node.run.dt, timeout=60)
+    assert graph.call(pause, SetBool.Request(data=True), timeout=30).success
+    after = time.monotonic()
+    answer = graph.call(reset, Trigger.Request(), timeout=30)
+    assert answer.success and node.run.t == 0.0
+    assert mon.wait_for("/swimmer_1/pose", 1, timeout=10, after=after)
+    x, _ = pose_arrays(mon.latest("/swimmer_1/pose"))
+    sc = node.run.scales
+    assert np.allclose(x, sc.to_si_length(np.array([100.0, 0.0, 0.0])), atol=1e-15)
+    assert from_time(mon.latest("/swimmer_1/pose").header.stamp) == 0.0

@@ -291,6 +291,11 @@ class CoupledMotion:
                          + 0.5 * solver.length0 * np.linalg.norm(a[3:] - b[3:]))
                    for a, b, solver in zip(fast, full, self._solvers, strict=True))
 
+    def restart(self) -> None:
+        """Forget the coupling correction of the last step (before stepping from a new start:
+        the first step then predicts its Gauss-point poses by the own twists alone)."""
+        self._delta = None
+
     # ------------------------------------------------------------------ runs
     def _steps(self, periods: float, n: int) -> int:
         """Steps of the error estimate's run (n/2 a period): at least one; the run itself
@@ -302,7 +307,7 @@ class CoupledMotion:
                progress: Callable[[int], None] | None = None
                ) -> tuple[np.ndarray, list[list[Pose]]]:
         dt = PERIOD / n
-        self._delta = None  # no coupling correction known before the first step
+        self.restart()
         every = max(1, steps // max(samples, 1))
         poses = [s.pose for s in self.starts]
         times, track = [0.0], [list(poses)]

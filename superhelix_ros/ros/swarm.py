@@ -15,6 +15,8 @@ that is empty, from ``species``, ``chirality``, ``count``, ``spacing`` and ``wal
 of these is validated whole (the gaits certified, the start checked for contact) and restarts
 the run from the new layout; a refused change says why and leaves the run as it was. A run
 that meets contact stops with the reason in ``/diagnostics`` (ERROR) and the node stays up.
+``~/pause`` (SetBool), ``~/step`` (Trigger: one coupled step, while paused) and ``~/reset``
+(Trigger: back to the start, a stopped run included) work as on the single swimmer's node.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import PointCloud2
+from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import Marker
 
 from msg_adapters.cloud import flagellum_cloud, wall_marker
@@ -46,7 +49,7 @@ from ..model.interaction import CoupledMotion, SwimmerStart, certify_gaits
 from ..model.swimming import PERIOD
 from ..model.wall import Wall
 from .process import parse_args, run
-from .qos import CLOCK_QOS, CLOUD_QOS, STATE_QOS
+from .qos import CLOCK_QOS, CLOUD_QOS, SERVICE_QOS, STATE_QOS
 
 try:  # optional: the `diagnostics` extra
     from diagnostic_msgs.msg import DiagnosticArray
@@ -126,6 +129,14 @@ class _Run:
     def count(self) -> int:
         return len(self.poses)
 
+    def reset(self) -> None:
+        """Back to the start: t = 0, the start poses, a contact stop cleared."""
+        self.motion.restart()
+        self.poses = [s.pose for s in self.motion.starts]
+        self.t = 0.0
+        self.twists = [self.motion.alone(i, 0.0) for i in range(len(self.poses))]
+        self.error = ""
+
     def step(self) -> None:
         """One coupled step (the twists reported are those at the step's second Gauss point,
         the coupled solve nearest its end)."""
@@ -179,6 +190,10 @@ class SwarmNode(Node):
         values = self._values()
         _check(values)
         self.lock = threading.Lock()
+        #: held by whoever steps the run (the stepping thread, ~/step, ~/reset)
+        self.step_lock = threading.Lock()
+        self.paused = False
+        self._anchor = True  # the pacing starts anew (a new run, a resume, a reset)
         self.run = _Run(values)
         self._candidate: _Run | None = None
         self.publishers_by_swimmer: list[dict[str, Any]] = []
@@ -195,6 +210,9 @@ class SwarmNode(Node):
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
         self._publish_wall()
+        self.create_service(SetBool, "~/pause", self._on_pause, qos_profile=SERVICE_QOS)
+        self.create_service(Trigger, "~/step", self._on_step, qos_profile=SERVICE_QOS)
+        self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=SERVICE_QOS)
         self.create_timer(1.0, self._diagnose)
         self._thread = threading.Thread(target=self._loop, name="swarm-steps", daemon=True)
         self._thread.start()
@@ -259,9 +277,11 @@ class SwarmNode(Node):
         while not self._closed:
             with self.lock:  # only to take the run: a step never blocks the executor
                 run = self.run
-            if run is not current:  # a new run: a new schedule
-                current, start_wall, start_sim = run, time.monotonic(), 0.0
-            if run.error:
+                anchor, self._anchor = self._anchor, False
+            if run is not current or anchor:  # a new schedule from here
+                current = run
+                start_wall, start_sim = time.monotonic(), float(run.scales.to_si_time(run.t))
+            if run.error or self.paused:
                 time.sleep(0.05)
                 continue
             rtf = self.get_parameter("real_time_factor").value
@@ -270,7 +290,53 @@ class SwarmNode(Node):
             if ahead > 0:  # ahead of the schedule: wait (a little at a time, to stay live)
                 time.sleep(min(ahead, 0.05))
                 continue
-            self._advance(run)
+            with self.step_lock:
+                if not self.paused and self.run is run:
+                    self._advance(run)
+
+    # ---------------------------------------------------------------- services
+    def _sim_time(self, run: _Run) -> float:
+        return float(run.scales.to_si_time(run.t))
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response):
+        """Pause (true) or resume (false); answered once any step under way has ended."""
+        with self.step_lock:
+            self.paused = bool(request.data)
+            with self.lock:
+                self._anchor = True
+                run = self.run
+        response.success = True
+        response.message = (f"{'paused' if self.paused else 'resumed'} at t = "
+                            f"{self._sim_time(run):.6g} s")
+        return response
+
+    def _on_step(self, request: Trigger.Request, response: Trigger.Response):
+        """One coupled step, only while paused."""
+        if not self.paused:
+            response.success, response.message = False, "step works only while paused " \
+                "(call ~/pause with true first)"
+            return response
+        with self.step_lock:
+            with self.lock:
+                run = self.run
+            if not run.error:
+                self._advance(run)
+        response.success = not run.error
+        response.message = (run.error if run.error else
+                            f"stepped to t = {self._sim_time(run):.6g} s")
+        return response
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
+        """Back to the start poses at t = 0 (the layout kept), published at once."""
+        with self.step_lock:
+            with self.lock:
+                run = self.run
+                run.reset()
+                self._anchor = True
+            self._publish(run)
+        response.success = True
+        response.message = f"reset to t = 0 with {run.count} swimmers at their start"
+        return response
 
     def _advance(self, run: _Run) -> None:
         """One step and its messages; contact (or a solve that fails) stops the run with the
@@ -330,9 +396,10 @@ class SwarmNode(Node):
         if self.diag_pub is None:
             return
         level, message = ("error", run.error) if run.error else (
-            "ok", f"{run.count} swimmers{' and a wall' if run.wall else ''} coupled")
+            "ok", f"{run.count} swimmers{' and a wall' if run.wall else ''} coupled"
+                  f"{' (paused)' if self.paused else ''}")
         self.diag_pub.publish(diagnostic_array(sim_now, "swarm", level, message, {
-            "swimmers": run.count, "wall": run.wall is not None,
+            "swimmers": run.count, "wall": run.wall is not None, "paused": self.paused,
             "real_time_factor": self._rtf,
             "target_real_time_factor": self.get_parameter("real_time_factor").value,
             "cost_per_step_ms": self._cost * 1e3, "steps": self.steps,
