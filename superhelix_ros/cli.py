@@ -282,10 +282,16 @@ def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOL
 def cmd_interact(args: argparse.Namespace) -> int:
     """``superhelix interact``: several swimmers (and a wall) coupled through the fluid."""
     from .layouts import load_layout, side_by_side
-    from .model.interaction import CoupledMotion, certify_gaits
+    from .model.interaction import (
+        CoupledMotion,
+        certify_gaits,
+        check_position_tol,
+        run_to_tolerance,
+    )
 
     check_tolerance(args.tol)
     CoupledMotion.check_settings(args.steps_per_period, args.periods)  # before any solve
+    check_position_tol(args.position_tol, "--position-tol")
     if args.config is not None:
         given = [f"--{k.replace('_', '-')}" for k in ("species", "chirality", "count",
                                                        "spacing", "wall_distance", *GAIT_FIELDS,
@@ -304,11 +310,11 @@ def cmd_interact(args: argparse.Namespace) -> int:
     results = certify_gaits(starts, args.tol)  # each distinct gait at its certified resolution
     solvers = {gait: r.solver for gait, r in results.items()}
     accuracy = [r.accuracy for r in results.values()]
-    motion = CoupledMotion(starts, wall, steps_per_period=args.steps_per_period,
-                           coupling=args.coupling, solvers=solvers)
     bar = None if args.json or not sys.stderr.isatty() else ProgressBar(1.0)
-    run = motion.run(args.periods, progress=None if bar is None else
-                     (lambda done, total: bar.update(done / total, f"step {done}/{total}")))
+    run, met = run_to_tolerance(
+        starts, wall, args.periods, args.position_tol, args.steps_per_period, args.coupling,
+        solvers, progress=None if bar is None else
+        (lambda done, total: bar.update(done / total, f"step {done}/{total}")))
     if bar is not None:
         bar.close()
     single = max(a.estimate for a in accuracy)
@@ -333,7 +339,8 @@ def cmd_interact(args: argparse.Namespace) -> int:
             "wall_time": run.seconds,
             "accuracy": {"single_swimmer": single, "converged": converged,
                          "end_position": error, "steps": run.error,
-                         "far_field": run.far_error}}, allow_nan=False))
+                         "far_field": run.far_error, "position_tol": args.position_tol,
+                         "position_converged": met}}, allow_nan=False))
         return 0
     where = "no wall"
     if wall is not None:
@@ -355,7 +362,15 @@ def cmd_interact(args: argparse.Namespace) -> int:
     print(f"accuracy     end positions to {error:.1e} (steps halved {run.error:.1e}, far-field "
           f"rule {run.far_error:.1e}); each swimmer alone to {single:.1e} relative "
           f"({'converged' if converged else 'NOT converged'} to {args.tol:g})")
+    if args.position_tol is not None:
+        print(f"control      {'met' if met else 'NOT met'}: end positions within "
+              f"{args.position_tol:g} of the largest distance travelled at "
+              f"{run.steps_per_period} steps per period")
     print(f"cost         {run.solves} coupled solves in {run.seconds:.3f} s")
+    if not met:
+        print(f"superhelix: warning: the end positions are not within --position-tol "
+              f"{args.position_tol:g} of the distance travelled at the most steps per period "
+              f"({run.steps_per_period}): {error:.1e}", file=sys.stderr)
     for acc in accuracy:
         if not acc.converged:
             print(f"superhelix: warning: a swimmer alone is not converged to {acc.tolerance:g}: "
@@ -785,6 +800,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="coupled solve once per step (default) or at every stage")
     inter.add_argument("--tol", type=float, default=TOLERANCE,
                        help=f"relative tolerance of each swimmer alone (default {TOLERANCE:g})")
+    inter.add_argument("--position-tol", type=float, metavar="TOL",
+                       help="error control: the steps per period doubled until the end "
+                            "positions' estimate is within TOL of the largest distance "
+                            "travelled, 1e-12 to 0.5 (default: one run)")
     inter.add_argument("--json", action="store_true", help="one JSON object on stdout")
     _add_load_arguments(inter, "the same load on every side-by-side swimmer (with --config: "
                                "each swimmer's load: in the file)")

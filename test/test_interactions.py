@@ -22,7 +22,7 @@ from superhelix_ros.model.coupling import (
 )
 from superhelix_ros.model.geometry import StraightRod
 from superhelix_ros.model.head import Head, head_flow_fields
-from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart
+from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart, run_to_tolerance
 from superhelix_ros.model.kinematics import Pose, quat_to_matrix
 from superhelix_ros.model.loads import Load
 from superhelix_ros.model.resolution import Resolution
@@ -399,6 +399,23 @@ def test_a_run_bounds_what_the_far_rules_move_the_end_positions_by():
         assert moved <= fast.far_error
     travel = np.abs(full.positions[0][-1] - full.positions[0][0]).max()
     assert fast.far_error < 1e-4 * travel
+
+
+def test_error_control_doubles_the_steps_until_the_end_positions_meet_the_tolerance():
+    gait = _culicoides_gait()
+    L = make_solver(gait).length0
+    starts = [SwimmerStart(gait)]
+    wall = Wall(np.array([-0.2 * L, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    once, met = run_to_tolerance(starts, wall, 1.0, None)
+    assert met and once.steps_per_period == 8
+    travel = np.linalg.norm(once.positions[0][-1] - once.positions[0][0])
+    tol = 0.3 * (once.error + once.far_error) / travel  # 8 steps do not meet it
+    run, met = run_to_tolerance(starts, wall, 1.0, tol)
+    assert met and run.steps_per_period >= 16
+    assert run.error + run.far_error <= tol * travel * 1.01
+    assert run.solves > once.solves  # every run counted
+    with pytest.raises(SuperhelixError, match=r"position tolerance = 0: allowed 1e-12 to 0.5"):
+        run_to_tolerance(starts, wall, 1.0, 0)
 
 
 def test_coupled_motion_refuses_bad_settings_and_a_start_in_contact():

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -44,7 +44,9 @@ from .solvers import make_solver
 from .swimming import PERIOD, SwimResult, body_twist
 from .wall import Wall
 
-__all__ = ["SwimmerStart", "InteractionRun", "CoupledMotion", "certify_gaits", "MAX_CACHE_BYTES",
+__all__ = ["SwimmerStart", "InteractionRun", "CoupledMotion", "certify_gaits", "run_to_tolerance",
+           "check_position_tol",
+           "MAX_CACHE_BYTES",
            "MAX_STEPS", "MAX_SPIN_PER_STEP"]
 
 #: Memory the cached phase responses may take (bytes).
@@ -357,6 +359,41 @@ class CoupledMotion:
                          self.far_field_error(span, track[-1]))
         return InteractionRun(times, positions, quats, mean, error, n, self.solves,
                               time.perf_counter() - started, self.closest, far)
+
+
+def check_position_tol(tol: float | None, name: str = "position tolerance") -> None:
+    """SuperhelixError unless ``tol`` is None or 1e-12 to 0.5 (named ``name``)."""
+    if tol is not None and not (isinstance(tol, int | float) and not isinstance(tol, bool)
+                                and 1e-12 <= tol <= 0.5):
+        raise SuperhelixError(f"{name} = {tol!r}: allowed 1e-12 to 0.5 (relative to the "
+                              "distance travelled)")
+
+
+def run_to_tolerance(starts: Sequence[SwimmerStart], wall: Wall | None, periods: float,
+                     tol: float | None, steps_per_period: int = 8, coupling: str = "step",
+                     solvers: Mapping[Gait, FilamentSolver] | None = None,
+                     progress: Callable[[int, int], None] | None = None
+                     ) -> tuple[InteractionRun, bool]:
+    """A coupled run with error control: from ``steps_per_period``, the steps doubled until the
+    end positions' estimate (steps halved plus far-field rules) is within ``tol`` times the
+    largest distance a swimmer travelled (None: one run), at most
+    :data:`MAX_STEPS_PER_PERIOD`; and whether it was met. The run's ``solves`` and
+    ``seconds`` count every run taken. ``progress(done, total)`` per run."""
+    check_position_tol(tol)
+    steps, solves, seconds = steps_per_period, 0, 0.0
+    while True:
+        motion = CoupledMotion(starts, wall, steps_per_period=steps, coupling=coupling,
+                               solvers=solvers)
+        run = motion.run(periods, progress=progress)
+        solves, seconds = solves + run.solves, seconds + run.seconds
+        run = replace(run, solves=solves, seconds=seconds)  # what every run cost
+        if tol is None:
+            return run, True
+        travel = max(float(np.linalg.norm(p[-1] - p[0])) for p in run.positions)
+        met = run.error + run.far_error <= tol * travel
+        if met or 2 * steps > MAX_STEPS_PER_PERIOD:
+            return run, met
+        steps *= 2
 
 
 def certify_gaits(starts: Sequence[SwimmerStart], tol: float = TOLERANCE
