@@ -42,7 +42,7 @@ import numpy as np
 from scipy.sparse.linalg import LinearOperator, gmres
 
 from .errors import SuperhelixError
-from .filament import FilamentSolver, HeadBalance, Snapshot, Solution
+from .filament import FilamentSolver, HeadBalance, Snapshot, Solution, solution_record
 from .head import faxen_rows, head_flow_fields
 from .wall import Wall, blake_image, rotated, stokeslet, wall_green
 
@@ -295,15 +295,8 @@ class _Member:
     def solution(self, f: np.ndarray, h: np.ndarray | None, xi: np.ndarray) -> Solution:
         """The body-frame record (power with the velocity relative to the ambient flow left
         out: the centreline's own velocity times the force, and the head's)."""
-        snap = self.snap
-        v = snap.Xdot + self.modes @ xi
-        power = -float(np.einsum("q,qa,qa->", snap.w, v, f))
-        if h is None:
-            h = np.zeros(6)
-        else:
-            power += float(h @ (self.head.balance.T @ xi + self.head.balance.spin))
-        return Solution(snap.t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L,
-                        power, resistance=self.resist, head_load=h)
+        return solution_record(self.snap, self.modes, self.resist,
+                               None if self.head is None else self.head.balance, xi, f, h)
 
 
 class _HeadResponse:

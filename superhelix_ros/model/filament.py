@@ -34,7 +34,8 @@ from .quadrature import Discretisation
 from .resolution import GRADING, Resolution
 from .slenderness import drag_coefficients, log_parameter
 
-__all__ = ["Snapshot", "Solution", "FilamentSolver", "HeadBalance", "rigid_modes"]
+__all__ = ["Snapshot", "Solution", "FilamentSolver", "HeadBalance", "rigid_modes",
+           "solution_record"]
 
 
 class HeadBalance(NamedTuple):
@@ -235,22 +236,35 @@ class FilamentSolver(ABC):
             rhs += np.asarray(load, float)
         xi = np.linalg.solve(resist, rhs)
         f = forces[:, :, 6] + forces[:, :, :6] @ xi
-        v = snap.Xdot + modes @ xi
-        head_load = np.zeros(6)
-        head_power = head_scale = 0.0
+        head_load = None
         if head is not None:
             head_load = head.H @ xi + head.h0
             f = f - forces[:, :, 7:13] @ head_load
-            head_velocity = head.T @ xi + head.spin
-            head_power = float(head_load @ head_velocity)
-            head_scale = float(np.abs(head_load) @ np.abs(head_velocity))
-        power = -float(np.einsum("q,qa,qa->", snap.w, v, f)) + head_power
-        eig = np.linalg.eigvalsh(0.5 * (resist + resist.T))
-        scale = float(np.einsum("q,q->", snap.w, np.linalg.norm(v, axis=1)
-                                * np.linalg.norm(f, axis=1))) + head_scale
-        dissipative = bool(eig[0] > 1e-12 * eig[-1] and power >= -1e-9 * scale)
-        return Solution(snap.t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L,
-                        power, rcond, dissipative, resist, head_load)
+        return solution_record(snap, modes, resist, head, xi, f, head_load, rcond)
+
+
+def solution_record(snap: Snapshot, modes: np.ndarray, resist: np.ndarray,
+                    head: HeadBalance | None, xi: np.ndarray, f: np.ndarray,
+                    head_load: np.ndarray | None, rcond: float = 1.0) -> Solution:
+    """The :class:`Solution` of twist ξ, force density f and head load h: ``v = Ẋ + V ξ``,
+    ``power = -∫ v·f ds + h·(T ξ + s)`` (the head's velocity; an ambient flow's share left
+    out), and ``dissipative``: R positive definite and the power not negative (to round-off
+    of ``∫ |v||f| ds + |h|·|T ξ + s|``)."""
+    v = snap.Xdot + modes @ xi
+    head_power = head_scale = 0.0
+    if head_load is None:
+        head_load = np.zeros(6)
+    elif head is not None:
+        head_velocity = head.T @ xi + head.spin
+        head_power = float(head_load @ head_velocity)
+        head_scale = float(np.abs(head_load) @ np.abs(head_velocity))
+    power = -float(np.einsum("q,qa,qa->", snap.w, v, f)) + head_power
+    eig = np.linalg.eigvalsh(0.5 * (resist + resist.T))
+    scale = float(np.einsum("q,q->", snap.w, np.linalg.norm(v, axis=1)
+                            * np.linalg.norm(f, axis=1))) + head_scale
+    dissipative = bool(eig[0] > 1e-12 * eig[-1] and power >= -1e-9 * scale)
+    return Solution(snap.t, xi[:3].copy(), xi[3:].copy(), snap.s, snap.X, v, f, snap.L,
+                    power, rcond, dissipative, resist, head_load)
 
 
 def _skew(x: np.ndarray) -> np.ndarray:

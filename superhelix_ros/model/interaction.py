@@ -140,7 +140,7 @@ class CoupledMotion:
         self.closest = math.inf
         self._delta: list[np.ndarray] | None = None
         #: the body twists of the last step's last coupled solve ('step': its second Gauss
-        #: point; 'stage': each swimmer's own twist at the step's end)
+        #: point; 'stage': its last stage, at the step's end)
         self.last_twists: list[np.ndarray] = []
 
     @staticmethod
@@ -262,8 +262,14 @@ class CoupledMotion:
         phase, on which the coupling depends strongly) plus the coupling correction of the
         step before (the poses, on which it depends weakly, to second order)."""
         if self.coupling == "stage":
-            out = rkmk_steps(poses, self.coupled, t, dt)
-            self.last_twists = [self.alone(i, t + dt) for i in range(len(poses))]
+            stages: list[list[np.ndarray]] = []
+
+            def twist(tau: float, at: Sequence[Pose]) -> list[np.ndarray]:
+                stages.append(self.coupled(tau, at))
+                return stages[-1]
+
+            out = rkmk_steps(poses, twist, t, dt)
+            self.last_twists = stages[-1]
             return out
         g1, g2 = GAUSS
         own = [(self.alone(i, t + g1 * dt), self.alone(i, t + g2 * dt))

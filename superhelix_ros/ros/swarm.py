@@ -203,7 +203,7 @@ class SwarmNode(Node):
         self.diag_pub = (None if DiagnosticArray is None else
                          self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS))
         self.steps = 0
-        self._window = (time.monotonic(), 0.0, 0.0, 0)  # wall time, sim time, cost, steps
+        self._window = (time.monotonic(), 0.0, 0)  # since: wall time; cost, steps
         self._rtf = 0.0
         self._cost = 0.0
         self._closed = False
@@ -253,7 +253,7 @@ class SwarmNode(Node):
             with self.lock:
                 self.run = candidate
                 self._make_publishers(candidate.count)
-                self._window = (time.monotonic(), 0.0, 0.0, 0)
+                self._window = (time.monotonic(), 0.0, 0)
             self._publish_wall()
             self.get_logger().info(f"new layout: {candidate.count} swimmers, "
                                    f"{'a wall' if candidate.wall is not None else 'no wall'}")
@@ -352,8 +352,8 @@ class SwarmNode(Node):
         self._publish(run)
         with self.lock:
             if self.run is run:
-                wall, sim, spent, steps = self._window
-                self._window = (wall, sim, spent + time.perf_counter() - began, steps + 1)
+                wall, spent, steps = self._window
+                self._window = (wall, spent + time.perf_counter() - began, steps + 1)
 
     def _publish(self, run: _Run) -> None:
         sc = run.scales
@@ -386,9 +386,9 @@ class SwarmNode(Node):
     def _diagnose(self) -> None:
         with self.lock:
             run = self.run
-            wall, sim, spent, steps = self._window
+            wall, spent, steps = self._window
             now = time.monotonic()
-            self._window = (now, 0.0, 0.0, 0)
+            self._window = (now, 0.0, 0)
         sim_now = float(run.scales.to_si_time(run.t))
         if steps:
             self._rtf = steps * float(run.scales.to_si_time(run.dt)) / max(now - wall, 1e-9)

@@ -82,11 +82,14 @@ def _wall(ctx) -> Path:
         result = swim(gait, tol=ctx.tol)
         L = result.solver.length0
         sense = 1.0 if result.Uz_mean >= 0 else -1.0  # it swims along +z or -z
+        free: dict[float, Any] = {}  # the same start without the wall: by heading only
         for h0, tilt in starts:
             wall = Wall(np.array([-h0 * L, 0.0, 0.0]), normal)
             start = SwimmerStart(gait, Pose(np.zeros(3), _tilted(sense * tilt)))
             run = CoupledMotion([start], wall, solvers={gait: result.solver}).run(periods)
-            alone = CoupledMotion([start], solvers={gait: result.solver}).run(periods)
+            if tilt not in free:
+                free[tilt] = CoupledMotion([start], solvers={gait: result.solver}).run(periods)
+            alone = free[tilt]
             rows += _rows({"species": name, "start_height_L": h0, "start_tilt_deg": tilt,
                            "body_length": L}, run,
                           lambda k, run=run, alone=alone, wall=wall, L=L, sense=sense: {
