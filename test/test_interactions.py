@@ -366,13 +366,19 @@ def test_a_load_beyond_the_limits_is_refused_with_its_size():
                                                     field_rate=9.0))])
 
 
-def test_coupling_once_per_step_agrees_with_every_stage_within_its_error_estimate():
+def _pair_by_a_wall(height: float) -> tuple[list[SwimmerStart], Wall]:
+    """Two Culicoides 0.3 L apart, the second a phase of 1 ahead, the wall ``height`` L from
+    the first."""
     gait = _culicoides_gait()
     L = make_solver(gait).length0
     starts = [SwimmerStart(gait),
               SwimmerStart(gait, Pose(np.array([0.3 * L, 0, 0]), np.array([1.0, 0, 0, 0])),
                            phase=1.0)]
-    wall = Wall(np.array([-0.1 * L, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    return starts, Wall(np.array([-height * L, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+
+
+def test_coupling_once_per_step_agrees_with_every_stage_within_its_error_estimate():
+    starts, wall = _pair_by_a_wall(0.1)
     step = CoupledMotion(starts, wall, steps_per_period=8, coupling="step").run(1.0)
     stage = CoupledMotion(starts, wall, steps_per_period=8, coupling="stage").run(1.0)
     free = CoupledMotion(starts[:1], steps_per_period=8).run(1.0)
@@ -385,12 +391,7 @@ def test_coupling_once_per_step_agrees_with_every_stage_within_its_error_estimat
 
 
 def test_a_run_bounds_what_the_far_rules_move_the_end_positions_by():
-    gait = _culicoides_gait()
-    L = make_solver(gait).length0
-    starts = [SwimmerStart(gait),
-              SwimmerStart(gait, Pose(np.array([0.3 * L, 0, 0]), np.array([1.0, 0, 0, 0])),
-                           phase=1.0)]
-    wall = Wall(np.array([-0.2 * L, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    starts, wall = _pair_by_a_wall(0.2)
     fast = CoupledMotion(starts, wall, steps_per_period=8).run(1.0)
     full = CoupledMotion(starts, wall, steps_per_period=8, far_field=False).run(1.0)
     assert full.far_error == 0.0 and fast.far_error > 0.0
