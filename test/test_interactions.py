@@ -116,29 +116,47 @@ def test_a_far_rule_keeps_the_total_force_and_interpolates_polynomials_exactly(c
     assert np.abs(rule.X - culicoides.curve.evaluate(half * (u + 1.0), 0.3)[0]).max() == 0
 
 
-@pytest.mark.parametrize("species, spacing, height", [
-    ("culicoides_melleus", 0.3, 0.3), ("culicoides_melleus", 1.0, 0.5),
-    ("culicoides_melleus", None, 0.1), ("culicoides_melleus", 0.2, None),
-    ("tenebrio_molitor", 0.3, 0.3)])
-def test_far_rules_change_the_coupled_twists_by_less_than_5e_6_of_their_size(species, spacing,
-                                                                             height):
+def _layout(species: str, spacing: float | None, height: float | None):
+    """A swimmer at the origin (t = 0); a second one (t = 0.9) ``spacing`` L along x, or a
+    Drosophila ``-spacing`` L along z (end to end); a wall ``height`` L away along -x, or tilted
+    (normal (1, 0, 1)) when height is negative."""
     solver = make_solver(preset(species, "opposite"))
     L = solver.length0
     placements = [Placement(solver, 0.0)]
-    if spacing is not None:
+    if spacing is not None and spacing > 0:
         placements.append(Placement(solver, 0.9, position=np.array([spacing * L, 0.0, 0.0])))
-    wall = None if height is None else Wall(np.array([-height * L, 0, 0]), np.array([1.0, 0, 0]))
+    elif spacing is not None:
+        placements.append(Placement(make_solver(preset("drosophila_obscura", "opposite")), 0.0,
+                                    position=np.array([0.0, 0.0, -spacing * L])))
+    wall = None
+    if height is not None:
+        normal = np.array([1.0, 0, 0]) if height > 0 else np.array([1.0, 0, 1.0]) / math.sqrt(2)
+        lowest = float((solver.snapshot(0.0).X @ normal).min())
+        wall = Wall(normal * (lowest - abs(height) * L), normal)
+    return solver, placements, wall
+
+
+@pytest.mark.parametrize("species, spacing, height", [
+    ("culicoides_melleus", 0.3, 0.3), ("culicoides_melleus", 1.0, 0.5),
+    ("culicoides_melleus", None, 0.1), ("culicoides_melleus", 0.2, None),
+    ("tenebrio_molitor", 0.3, 0.3), ("tenebrio_molitor", -1.2, None),
+    ("ceratitis_capitata", None, -0.3)])
+def test_far_rules_change_the_coupled_twists_by_less_than_5e_6_of_their_size(species, spacing,
+                                                                             height):
+    solver, placements, wall = _layout(species, spacing, height)
     fast = Suspension(placements, wall)
     used = [b.rows.nodes for row in fast.coupling for b in row
             if b is not None and b.rows is not None]
     assert used and max(used) <= 0.6 * solver.disc.size  # coarse rules did the work
     full = Suspension(placements, wall, far_field=False).solve().solutions
-    alone = Suspension(placements[:1]).solve().solutions[0]
-    for a, b in zip(fast.solve().solutions, full, strict=True):
+    effects = []
+    for a, b, p in zip(fast.solve().solutions, full, placements, strict=True):
         twist, reference = np.r_[a.U, a.Omega], np.r_[b.U, b.Omega]
         assert np.linalg.norm(twist - reference) < 5e-6 * np.linalg.norm(reference)
-    effect = np.r_[full[0].U - alone.U, full[0].Omega - alone.Omega]  # a coupling is there
-    assert np.linalg.norm(effect) > 1e-4 * np.linalg.norm(np.r_[alone.U, alone.Omega])
+        alone = Suspension([p]).solve().solutions[0]
+        effects.append(np.linalg.norm(reference - np.r_[alone.U, alone.Omega])
+                       / np.linalg.norm(reference))
+    assert max(effects) > 1e-4  # of a coupling that is there
 
 
 def test_near_contact_the_full_rule_is_kept(culicoides):
@@ -366,15 +384,17 @@ def test_a_load_beyond_the_limits_is_refused_with_its_size():
                                                     field_rate=9.0))])
 
 
-def _pair_by_a_wall(height: float) -> tuple[list[SwimmerStart], Wall]:
-    """Two Culicoides 0.3 L apart, the second a phase of 1 ahead, the wall ``height`` L from
-    the first."""
+def _pair_by_a_wall(height: float | None, spacing: float = 0.3, phase: float = 0.0
+                    ) -> tuple[list[SwimmerStart], Wall | None]:
+    """Two Culicoides ``spacing`` L apart, at ``phase`` and a phase of 1 ahead, the wall
+    ``height`` L from the first (None: no wall)."""
     gait = _culicoides_gait()
     L = make_solver(gait).length0
-    starts = [SwimmerStart(gait),
-              SwimmerStart(gait, Pose(np.array([0.3 * L, 0, 0]), np.array([1.0, 0, 0, 0])),
-                           phase=1.0)]
-    return starts, Wall(np.array([-height * L, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+    starts = [SwimmerStart(gait, phase=phase),
+              SwimmerStart(gait, Pose(np.array([spacing * L, 0, 0]), np.array([1.0, 0, 0, 0])),
+                           phase=phase + 1.0)]
+    return starts, (None if height is None else
+                    Wall(np.array([-height * L, 0.0, 0.0]), np.array([1.0, 0.0, 0.0])))
 
 
 def test_coupling_once_per_step_agrees_with_every_stage_within_its_error_estimate():
@@ -390,8 +410,11 @@ def test_coupling_once_per_step_agrees_with_every_stage_within_its_error_estimat
     assert step.solves < stage.solves
 
 
-def test_a_run_bounds_what_the_far_rules_move_the_end_positions_by():
-    starts, wall = _pair_by_a_wall(0.2)
+@pytest.mark.parametrize("height, spacing, phase", [(0.2, 0.3, 0.0), (None, 0.2, 2.356)])
+def test_a_run_bounds_what_the_far_rules_move_the_end_positions_by(height, spacing, phase):
+    """Also where the start and the end are on the full rule and only the steps between use
+    far rules (the second layout, from an adversarial pass: the bound was 0 there)."""
+    starts, wall = _pair_by_a_wall(height, spacing, phase)
     fast = CoupledMotion(starts, wall, steps_per_period=8).run(1.0)
     full = CoupledMotion(starts, wall, steps_per_period=8, far_field=False).run(1.0)
     assert full.far_error == 0.0 and fast.far_error > 0.0

@@ -34,6 +34,7 @@ from __future__ import annotations
 import functools
 import math
 import weakref
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -58,8 +59,11 @@ MIN_GAP_RADII = 5.0
 #: that interpolate ``1/|X(s') - p|`` to ``FAR_TOL`` (relative to its largest value) for probe
 #: points p at distance d from the centreline; where that takes more than ``FAR_MAX_SHARE``
 #: of the solver's own nodes (near contact), the full rule is used.
-FAR_TOL = 3e-5
+FAR_TOL = 1e-4
 FAR_MAX_SHARE = 0.6
+#: Far rules a phase response keeps (the most recently used node counts; gaps in different
+#: bins often share one): what the phase caches count for them.
+FAR_RULES_KEPT = 4
 #: The node counts tried (each a multiple of 8, about 15 % apart).
 FAR_LADDER = (16, 24, 32, 40, 48, 56, 64, 80, 96, 112, 128, 152, 176, 200, 232, 264, 304,
               352, 400, 464, 536, 616, 712, 816, 944, 1088)
@@ -110,25 +114,40 @@ class PhaseResponse:
                                                                             self.force)
         self.mode_forces = forces[:, :, :6]
         self.free_force = forces[:, :, 6]
+        self._mobility: np.ndarray | None = None
         self.size = 3 * self.snap.X.shape[0]
         #: the head (None without): its elimination, the forces of its unit loads on the
         #: filament, its Faxén rows and its six points (:class:`HeadPoints`)
         self.head = None if balance is None else _HeadResponse(solver, self.snap, forces,
                                                                balance)
         self._alone: np.ndarray | None = None
-        #: far rules by gap bin (None: the full rule)
-        self._far: dict[int, FarRule | None] = {}
+        #: node counts of the far rules by gap bin (None: the full rule) ...
+        self._far_nodes: dict[int, int | None] = {}
+        #: ... and the rules by node count, the most recently used kept
+        self._far: OrderedDict[int, FarRule] = OrderedDict()
 
     def far_rule(self, gap: float) -> FarRule | None:
         """The far rule for sources or targets on this swimmer across ``gap`` (see
-        :data:`FAR_TOL`; gaps binned down to powers of 2^(1/4) of its length, each bin's rule
-        found once), or None where the full rule is needed."""
+        :data:`FAR_TOL`; gaps binned down to powers of 2^(1/4) of its length, each bin's node
+        count found once), or None where the full rule is needed."""
         if not gap > 0:
             return None
         k = math.floor(4.0 * math.log2(gap / self.snap.L))
-        if k not in self._far:
-            self._far[k] = self._far_search(k)
-        return self._far[k]
+        if k not in self._far_nodes:
+            rule = self._far_search(k)
+            self._far_nodes[k] = None if rule is None else rule.nodes
+            if rule is not None:
+                self._far[rule.nodes] = rule
+        n = self._far_nodes[k]
+        if n is None:
+            return None
+        rule = self._far.get(n)
+        if rule is None:
+            rule = self._far[n] = FarRule(self.solver, self.snap, n)
+        self._far.move_to_end(n)
+        while len(self._far) > FAR_RULES_KEPT:  # the least recently used goes
+            self._far.popitem(last=False)
+        return rule
 
     def _far_search(self, k: int) -> FarRule | None:
         """The rule of the fewest nodes of :data:`FAR_LADDER` that passes the probes at the
@@ -136,14 +155,17 @@ class PhaseResponse:
         snap = self.snap
         probes = _probes(snap.X, snap.tangent, snap.L * 2.0 ** (k / 4.0))
         exact = 1.0 / np.sqrt(((snap.X[:, None, :] - probes[None]) ** 2).sum(axis=2))
-        scale = FAR_TOL * np.abs(exact).max()
+        # against each probe's variation along the filament: a force-free swimmer's far flow
+        # is the difference of its Stokeslets, not their size
+        scale = FAR_TOL * (exact.max(axis=0) - exact.min(axis=0))
         limit = FAR_MAX_SHARE * snap.X.shape[0]
         ladder = [n for n in FAR_LADDER if n <= limit]
 
         def passing(n: int) -> FarRule | None:
             rule = FarRule(self.solver, snap, n)
             near = 1.0 / np.sqrt(((rule.X[:, None, :] - probes[None]) ** 2).sum(axis=2))
-            return rule if np.abs(rule.spread @ near - exact).max() <= scale else None
+            return rule if np.all(np.abs(rule.spread @ near - exact).max(axis=0) <= scale) \
+                else None
 
         hints = _FAR_HINTS.setdefault(self.solver, {})
         hint = hints.get(k)
@@ -162,6 +184,14 @@ class PhaseResponse:
                 lo = mid + 1
         hints[k] = None if found is None else found.nodes
         return found
+
+    @property
+    def mobility(self) -> np.ndarray:
+        """``R⁻¹`` (the swimmer's 6×6 mobility at this phase; computed when first needed: a
+        straight rod's has no axial spin)."""
+        if self._mobility is None:
+            self._mobility = np.linalg.inv(self.resist)
+        return self._mobility
 
     @property
     def alone(self) -> np.ndarray:
@@ -285,7 +315,7 @@ class _Member:
         if constant:
             rhs = rhs + self.rhs
             g = g + self.free_force
-        xi = np.linalg.solve(self.resist, rhs)
+        xi = self.response.mobility @ rhs
         f = g + self.mode_forces @ xi
         if head is None:
             return f, None, xi
@@ -347,6 +377,12 @@ class Suspension:
         for i in range(n):
             for j in range(i, n):
                 self._blocks(i, j)
+
+    @property
+    def far_used(self) -> bool:
+        """Whether any kernel went through a far rule."""
+        return any(b is not None and (b.rows is not None or b.cols is not None)
+                   for row in self.coupling for b in row)
 
     def _check_gaps(self) -> None:
         members = self.members
@@ -510,14 +546,19 @@ class Suspension:
         x, info = gmres(LinearOperator((n, n), matvec=apply), f0, rtol=tol, atol=0.0,
                         restart=min(n, 60), maxiter=max_iterations, callback=note,
                         callback_type="pr_norm")
-        residual = float(np.linalg.norm(apply(x) - f0) / max(np.linalg.norm(f0), 1e-300))
+        # the response to the final flows gives both the true residual and, added to the
+        # free response (linearity), the solution
+        flows = self.flows(self._split(x))
+        linear = [m.respond(u, a, False) for m, (u, a) in zip(self.members, flows, strict=True)]
+        residual = float(np.linalg.norm(x - self._join(linear) - f0)
+                         / max(np.linalg.norm(f0), 1e-300))
         if info != 0 or not residual <= 10 * tol:
             raise SuperhelixError(f"the coupled solve did not converge: relative residual "
                                   f"{residual:.1e} after {count[0]} iterations, allowed <= "
                                   f"{tol:g} (swimmers too close for the iteration)")
-        flows = self.flows(self._split(x))
-        solutions = [m.solution(*m.respond(u, a, True))
-                     for m, (u, a) in zip(self.members, flows, strict=True)]
+        solutions = []
+        for m, (f, h, xi), (f1, h1, xi1) in zip(self.members, base, linear, strict=True):
+            solutions.append(m.solution(f + f1, None if h is None else h + h1, xi + xi1))
         return CoupledResult(solutions, count[0], residual)
 
     def _system(self) -> tuple[np.ndarray, np.ndarray, list[int], int, list[np.ndarray]]:

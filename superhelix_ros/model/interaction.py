@@ -34,7 +34,14 @@ import numpy as np
 
 from .accuracy import TOLERANCE
 from .certify import swim
-from .coupling import ContactError, PhaseResponse, Placement, Suspension
+from .coupling import (
+    FAR_MAX_SHARE,
+    FAR_RULES_KEPT,
+    ContactError,
+    PhaseResponse,
+    Placement,
+    Suspension,
+)
 from .errors import SuperhelixError
 from .filament import FilamentSolver
 from .gait import Gait
@@ -139,6 +146,8 @@ class CoupledMotion:
         self.solves = 0
         self.closest = math.inf
         self._delta: list[np.ndarray] | None = None
+        #: (time, poses) of the first and the last coupled solve that used far rules
+        self.far_seen: list[tuple[float, list[Pose]]] = []
         #: the body twists of the last step's last coupled solve ('step': its second Gauss
         #: point; 'stage': its last stage, at the step's end)
         self.last_twists: list[np.ndarray] = []
@@ -248,6 +257,9 @@ class CoupledMotion:
         suspension = Suspension(placements, self.wall, responses=self._response,
                                 far_field=self.far_field if far_field is None else far_field)
         self.closest = min(self.closest, suspension.closest)
+        if suspension.far_used and far_field is None:
+            state = (t, list(poses))
+            self.far_seen = [state, state] if not self.far_seen else [self.far_seen[0], state]
         result = suspension.solve(tol=self.tol)
         self.solves += 1
         return [body_twist(np.concatenate([sol.U, sol.Omega]), kc, t + start.phase)
@@ -339,8 +351,9 @@ class CoupledMotion:
         """``periods`` beat periods (rounded to whole steps of n/2 a period), about
         ``samples`` poses kept, and the error estimate from the same run at half the steps
         (see the module docstring); ``progress(done, total)`` after every step of both.
-        ``far_error`` bounds what the far rules move the end positions by: the larger
-        :meth:`far_field_error` of the start and the end, times the run's time."""
+        ``far_error`` estimates what the far rules move the end positions by: the larger
+        :meth:`far_field_error` at the first and the last coupled solve that used them, times
+        the run's time (0 when no solve used them)."""
         started = time.perf_counter()
         n = self.steps_per_period
         coarse_steps = self._steps(periods, n)  # both runs span the same time
@@ -352,7 +365,9 @@ class CoupledMotion:
             if progress is not None:
                 progress(done[0], total)
 
+        self.far_seen = []
         times, track = self._march(2 * coarse_steps, n, samples, tick)
+        seen = list(self.far_seen)
         _, coarse = self._march(coarse_steps, n // 2, 1, tick)
         end = np.array([p.x for p in track[-1]])
         order = 4 if self.coupling == "stage" else 2
@@ -361,8 +376,7 @@ class CoupledMotion:
         quats = [np.array([poses[i].q for poses in track]) for i in range(len(self.starts))]
         span = times[-1]
         mean = [(p[-1] - p[0]) / span for p in positions]
-        far = span * max(self.far_field_error(0.0, track[0]),
-                         self.far_field_error(span, track[-1]))
+        far = span * max((self.far_field_error(t, poses) for t, poses in seen), default=0.0)
         return InteractionRun(times, positions, quats, mean, error, n, self.solves,
                               time.perf_counter() - started, self.closest, far)
 
@@ -414,6 +428,10 @@ def certify_gaits(starts: Sequence[SwimmerStart], tol: float = TOLERANCE
 
 
 def _response_bytes(response: PhaseResponse) -> int:
-    """Memory of a cached phase response: its factorisation and node arrays (an estimate)."""
+    """Memory of a cached phase response: its factorisation and node arrays, and the far
+    rules it may keep (:data:`~.coupling.FAR_RULES_KEPT`, each at most
+    :data:`~.coupling.FAR_MAX_SHARE` of its nodes by its nodes; an estimate)."""
     m = 3 * response.solver.resolution.modes
-    return 8 * (2 * m * m + 40 * response.size)
+    q = response.size // 3
+    rules = FAR_RULES_KEPT * int(FAR_MAX_SHARE * q) * (q + 3)
+    return 8 * (2 * m * m + 40 * response.size + rules)

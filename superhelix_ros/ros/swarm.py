@@ -120,8 +120,9 @@ class _Run:
         self.t = 0.0
         self.dt = PERIOD / steps
         self.body_length = solvers[first].length0
-        # the start checked for contact now, and what the far rules change there
-        self.far_error = self.motion.far_field_error(0.0, self.poses)
+        self.motion.coupled(0.0, self.poses)  # the start is checked for contact now
+        #: what the far rules change, measured at the first solve that used them
+        self.far_error: float | None = None
         self.twists = [self.motion.alone(i, 0.0) for i in range(len(starts))]
         self.error = ""
 
@@ -143,6 +144,8 @@ class _Run:
         self.poses = self.motion.step(self.t, self.poses, self.dt)
         self.t += self.dt
         self.twists = self.motion.last_twists
+        if self.far_error is None and self.motion.far_seen:  # once: a solve on the full rule
+            self.far_error = self.motion.far_field_error(*self.motion.far_seen[0])
 
 
 def _layout(values: dict[str, Any]) -> tuple[list[SwimmerStart], Wall | None]:
@@ -405,8 +408,10 @@ class SwarmNode(Node):
             "cost_per_step_ms": self._cost * 1e3, "steps": self.steps,
             "coupled_solves": run.motion.solves, "sim_time_s": sim_now,
             "closest_gap_model": run.motion.closest, "body_length_model": run.body_length,
-            "far_field_velocity_error_model": run.far_error,
-            "accuracy": "far-field rules checked at the start (far_field_velocity_error_model); "
+            "far_field_velocity_error_model": ("no far rule used yet" if run.far_error is None
+                                               else run.far_error),
+            "accuracy": "far-field rules checked once, at the first step that used them "
+                        "(far_field_velocity_error_model); "
                         "per-step error not estimated live: superhelix interact gives the "
                         "run's estimate (steps halved)"}))
 
