@@ -54,6 +54,22 @@ _SWIMMER_KEYS = {"species", "chirality", "position", "orientation", "phase", *GA
 _LOAD_KEYS = ("force", "torque", "frame", "at", "moment", "field", "field_frequency")
 
 
+def _shown(value: Any, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters with an ellipsis (a message stays one short
+    line whatever a file holds)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
+def _short_words(where: str, entry: dict) -> None:
+    """Refuse a text value longer than any name the layout knows (its message would be as
+    long)."""
+    for key, value in entry.items():
+        if isinstance(value, str) and len(value) > 64:
+            raise SuperhelixError(f"{where}.{key} = {_shown(value)}: allowed a name of at most "
+                                  "64 characters")
+
+
 def _number(name: str, value: Any, lo: float = -math.inf, hi: float = math.inf) -> float:
     """A finite number within [lo, hi]; a string that reads as one counts (YAML 1.1 reads
     ``1.0e-3`` without a sign in the exponent as text)."""
@@ -62,19 +78,19 @@ def _number(name: str, value: Any, lo: float = -math.inf, hi: float = math.inf) 
         try:
             value = float(value)
         except ValueError:
-            raise SuperhelixError(f"{name} = {value!r} is not a number: allowed "
+            raise SuperhelixError(f"{name} = {_shown(value)} is not a number: allowed "
                                   f"{allowed}") from None
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise SuperhelixError(f"{name} = {value!r} is not a number: allowed {allowed}")
+        raise SuperhelixError(f"{name} = {_shown(value)} is not a number: allowed {allowed}")
     value = float(value)
     if not (math.isfinite(value) and lo <= value <= hi):
-        raise SuperhelixError(f"{name} = {value!r} is out of range: allowed {allowed}")
+        raise SuperhelixError(f"{name} = {_shown(value)} is out of range: allowed {allowed}")
     return value
 
 
 def _vector(name: str, value: Any, size: int = 3) -> np.ndarray:
     if not isinstance(value, list | tuple) or len(value) != size:
-        raise SuperhelixError(f"{name} = {value!r}: allowed a list of {size} numbers")
+        raise SuperhelixError(f"{name} = {_shown(value)}: allowed a list of {size} numbers")
     return np.array([_number(f"{name}[{k}]", v, -MAX_EXTENT, MAX_EXTENT)
                      for k, v in enumerate(value)])
 
@@ -114,17 +130,18 @@ def side_by_side(gait: Gait, count: int, spacing: float, wall_distance: float | 
 def _swimmer(k: int, entry: Any) -> SwimmerStart:
     where = f"swimmers[{k}]"
     if not isinstance(entry, dict):
-        raise SuperhelixError(f"{where} = {entry!r}: allowed a mapping with species or the "
+        raise SuperhelixError(f"{where} = {_shown(entry)}: allowed a mapping with species or the "
                               "gait fields, position, orientation, phase")
     unknown = sorted(set(map(str, entry)) - _SWIMMER_KEYS)
     if unknown:
-        raise SuperhelixError(f"{where}: unknown key {', '.join(unknown)}: allowed "
-                              f"{', '.join(sorted(_SWIMMER_KEYS))}")
+        raise SuperhelixError(f"{where}: unknown key {_shown(', '.join(unknown))[1:-1]}: "
+                              f"allowed {', '.join(sorted(_SWIMMER_KEYS))}")
+    _short_words(where, entry)
     fields = {name: _number(f"{where}.{name}", entry[name])
               for name in GAIT_FIELDS if name in entry}
     species = entry.get("species")
     if species is not None and not isinstance(species, str):
-        raise SuperhelixError(f"{where}.species = {species!r}: allowed a species name")
+        raise SuperhelixError(f"{where}.species = {_shown(species)}: allowed a species name")
     missing = Gait.missing_fields(fields) if species is None else []
     if missing:
         raise SuperhelixError(f"{where}: without species give the whole gait: missing "
@@ -156,17 +173,18 @@ def _swimmer(k: int, entry: Any) -> SwimmerStart:
 def _load(where: str, entry: Any, gait: Gait) -> Load:
     """A swimmer's ``load:`` mapping (module docstring) as a :class:`~.model.loads.Load`."""
     if not isinstance(entry, dict):
-        raise SuperhelixError(f"{where} = {entry!r}: allowed a mapping with force, torque, "
+        raise SuperhelixError(f"{where} = {_shown(entry)}: allowed a mapping with force, torque, "
                               "frame, at, moment, field, field_frequency")
     unknown = sorted(set(map(str, entry)) - set(_LOAD_KEYS))
     if unknown:
-        raise SuperhelixError(f"{where}: unknown key {', '.join(unknown)}: allowed "
-                              f"{', '.join(_LOAD_KEYS)}")
+        raise SuperhelixError(f"{where}: unknown key {_shown(', '.join(unknown))[1:-1]}: "
+                              f"allowed {', '.join(_LOAD_KEYS)}")
+    _short_words(where, entry)
     vectors = {name: _vector(f"{where}.{name}", entry[name])
                for name in ("force", "torque", "moment", "field") if name in entry}
     at = entry.get("at", "origin")
     if at not in ("origin", "head"):
-        raise SuperhelixError(f"{where}.at = {at!r}: allowed origin or head")
+        raise SuperhelixError(f"{where}.at = {_shown(at)}: allowed origin or head")
     if at == "head" and gait.head is None:
         raise SuperhelixError(f"{where}.at = head needs a head (head_radius)")
     if ("moment" in vectors) != ("field" in vectors):
@@ -200,14 +218,14 @@ def load_layout(path: str | Path) -> tuple[list[SwimmerStart], Wall | None]:
                               "swimmers, wall")
     entries = data["swimmers"]
     if not isinstance(entries, list) or not 1 <= len(entries) <= MAX_SWIMMERS:
-        raise SuperhelixError(f"layout {path}: swimmers = {entries!r:.60}: allowed a list of 1 "
+        raise SuperhelixError(f"layout {path}: swimmers = {_shown(entries)}: allowed a list of 1 "
                               f"to {MAX_SWIMMERS} swimmers")
     starts = [_swimmer(k, e) for k, e in enumerate(entries)]
     wall = None
     if data.get("wall") is not None:
         spec = data["wall"]
         if not isinstance(spec, dict) or set(map(str, spec)) != {"point", "normal"}:
-            raise SuperhelixError(f"layout {path}: wall = {spec!r}: allowed a mapping with "
+            raise SuperhelixError(f"layout {path}: wall = {_shown(spec)}: allowed a mapping with "
                                   "point and normal (3 numbers each)")
         normal = _vector("wall.normal", spec["normal"])
         if not np.linalg.norm(normal) > 0:

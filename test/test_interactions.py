@@ -508,6 +508,10 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
             r"swimmers\[0\].load.force = \[1, 0\]: allowed a list of 3 numbers",
         "swimmers:\n  - species: culicoides_melleus\n    load: {weight: 1}\n":
             r"swimmers\[0\].load: unknown key weight",
+        "swimmers:\n  - species: " + "x" * 5000 + "\n":  # the message stays short
+            r"swimmers\[0\].species = 'x{58}…: allowed a name of at most 64 characters$",
+        "swimmers:\n  - [" + "[1, " * 300 + "1" + "]" * 300 + "]\n":
+            r"swimmers\[0\] = \[\[.{57}…: allowed a mapping",
         "swimmers:\n  - species: culicoides_melleus\n    load: {force: [1, 0, 0], at: head}\n":
             r"swimmers\[0\].load.at = head needs a head",
         "swimmers:\n  - species: culicoides_melleus\n    load: {field: [1, 0, 0]}\n":
