@@ -170,8 +170,11 @@ def _check(values: dict[str, Any]) -> None:
                 not isinstance(value, bool) and isinstance(value, int if kind is int else
                                                            int | float))
         if not fits:
-            raise SuperhelixError(f"{name} = {value!r} must be {_KINDS[kind]} "
+            raise SuperhelixError(f"{name} = {value!r:.60} must be {_KINDS[kind]} "
                                   f"({SWARM_PARAMETERS[name][1]})")
+        if kind is str and len(value) > 4096:
+            raise SuperhelixError(f"{name} = {value!r:.60}… has {len(value)} characters: "
+                                  "allowed at most 4096")
     CoupledMotion.check_settings(values["steps_per_period"])
     rate = values["real_time_factor"]
     if not 1e-3 <= rate <= 1e3:
