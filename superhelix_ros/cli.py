@@ -287,6 +287,7 @@ def cmd_interact(args: argparse.Namespace) -> int:
         certify_gaits,
         check_position_tol,
         run_to_tolerance,
+        travelled,
     )
 
     check_tolerance(args.tol)
@@ -311,7 +312,7 @@ def cmd_interact(args: argparse.Namespace) -> int:
     solvers = {gait: r.solver for gait, r in results.items()}
     accuracy = [r.accuracy for r in results.values()]
     bar = None if args.json or not sys.stderr.isatty() else ProgressBar(1.0)
-    run, met = run_to_tolerance(
+    run, steps_met = run_to_tolerance(
         starts, wall, args.periods, args.position_tol, args.steps_per_period, args.coupling,
         solvers, progress=None if bar is None else
         (lambda done, total: bar.update(done / total, f"step {done}/{total}")))
@@ -323,7 +324,9 @@ def cmd_interact(args: argparse.Namespace) -> int:
     length = lengths[0]
     closest = run.closest if np.isfinite(run.closest) else None  # alone, nothing is near
     span = float(run.times[-1])
-    error = run.error + run.far_error
+    resolution = single * travelled(run)  # each swimmer's own resolution, over its travel
+    error = run.error + run.far_error + resolution
+    met = None if args.position_tol is None else error <= args.position_tol * travelled(run)
     swimmers = [{"U_mean": u.tolist(), "start": p[0].tolist(), "end": p[-1].tolist(),
                  "end_orientation": q[-1].tolist()}
                 for u, p, q in zip(run.mean_velocity, run.positions, run.quaternions,
@@ -339,7 +342,8 @@ def cmd_interact(args: argparse.Namespace) -> int:
             "wall_time": run.seconds,
             "accuracy": {"single_swimmer": single, "converged": converged,
                          "end_position": error, "steps": run.error,
-                         "far_field": run.far_error, "position_tol": args.position_tol,
+                         "far_field": run.far_error, "resolution": resolution,
+                         "position_tol": args.position_tol,
                          "position_converged": met}}, allow_nan=False))
         return 0
     where = "no wall"
@@ -360,17 +364,23 @@ def cmd_interact(args: argparse.Namespace) -> int:
         print(f"closest      {closest:.4g} (smallest gap met, to the wall or between two "
               "swimmers; for swimmers far apart a lower bound)")
     print(f"accuracy     end positions to {error:.1e} (steps halved {run.error:.1e}, far-field "
-          f"rule {run.far_error:.1e}); each swimmer alone to {single:.1e} relative "
-          f"({'converged' if converged else 'NOT converged'} to {args.tol:g})")
+          f"rule {run.far_error:.1e}, each swimmer's resolution {resolution:.1e}: alone to "
+          f"{single:.1e} relative, {'converged' if converged else 'NOT converged'} to "
+          f"{args.tol:g})")
     if args.position_tol is not None:
+        why = ""
+        if not met:
+            why = (" (the steps are within it: the rest is the far-field rule and each "
+                   "swimmer's resolution; a smaller --tol lowers the latter)" if steps_met else
+                   " (the steps per period, or the run's length in steps, are at their limit)")
         print(f"control      {'met' if met else 'NOT met'}: end positions within "
               f"{args.position_tol:g} of the largest distance travelled at "
-              f"{run.steps_per_period} steps per period")
+              f"{run.steps_per_period} steps per period{why}")
     print(f"cost         {run.solves} coupled solves in {run.seconds:.3f} s")
-    if not met:
+    if met is False:
         print(f"superhelix: warning: the end positions are not within --position-tol "
-              f"{args.position_tol:g} of the distance travelled at the most steps per period "
-              f"({run.steps_per_period}): {error:.1e}", file=sys.stderr)
+              f"{args.position_tol:g} of the distance travelled: {error:.1e} at "
+              f"{run.steps_per_period} steps per period", file=sys.stderr)
     for acc in accuracy:
         if not acc.converged:
             print(f"superhelix: warning: a swimmer alone is not converged to {acc.tolerance:g}: "

@@ -28,6 +28,7 @@ A layout file::
 from __future__ import annotations
 
 import math
+import reprlib
 from pathlib import Path
 from typing import Any
 
@@ -54,10 +55,15 @@ _SWIMMER_KEYS = {"species", "chirality", "position", "orientation", "phase", *GA
 _LOAD_KEYS = ("force", "torque", "frame", "at", "moment", "field", "field_frequency")
 
 
+_REPR = reprlib.Repr()  # Python 3.11: limits as attributes
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring, _REPR.maxother = 2, 4, 4, 60, 60
+
+
 def _shown(value: Any, limit: int = 60) -> str:
-    """``repr(value)``, cut to ``limit`` characters with an ellipsis (a message stays one short
-    line whatever a file holds)."""
-    text = repr(value)
+    """``repr(value)`` bounded (a few items, two levels: YAML aliases can nest a small file
+    into gigabytes) and cut to ``limit`` characters with an ellipsis: a message stays one
+    short line whatever a file holds."""
+    text = _REPR.repr(value)
     return text if len(text) <= limit else text[:limit - 1] + "…"
 
 
@@ -189,6 +195,13 @@ def _load(where: str, entry: Any, gait: Gait) -> Load:
         raise SuperhelixError(f"{where}.at = head needs a head (head_radius)")
     if ("moment" in vectors) != ("field" in vectors):
         raise SuperhelixError(f"{where}: a magnetic torque needs both field and moment")
+    wrench = "force" in vectors or "torque" in vectors
+    idle = [k for k in ("frame", "at") if k in entry and not wrench]
+    if "field_frequency" in entry and "field" not in vectors:
+        idle.append("field_frequency")
+    if idle:  # as the command line's options
+        raise SuperhelixError(f"{where}: {', '.join(idle)} would do nothing (frame and at need "
+                              "force or torque, field_frequency needs field and moment)")
     rate = _number(f"{where}.field_frequency", entry.get("field_frequency", 0.0))
     try:
         return Load(frame=entry.get("frame", "lab"), at_head=at == "head", field_rate=rate,

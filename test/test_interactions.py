@@ -22,7 +22,12 @@ from superhelix_ros.model.coupling import (
 )
 from superhelix_ros.model.geometry import StraightRod
 from superhelix_ros.model.head import Head, head_flow_fields
-from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart, run_to_tolerance
+from superhelix_ros.model.interaction import (
+    CoupledMotion,
+    InteractionRun,
+    SwimmerStart,
+    run_to_tolerance,
+)
 from superhelix_ros.model.kinematics import Pose, quat_to_matrix
 from superhelix_ros.model.loads import Load
 from superhelix_ros.model.resolution import Resolution
@@ -433,13 +438,30 @@ def test_error_control_doubles_the_steps_until_the_end_positions_meet_the_tolera
     once, met = run_to_tolerance(starts, wall, 1.0, None)
     assert met and once.steps_per_period == 8
     travel = np.linalg.norm(once.positions[0][-1] - once.positions[0][0])
-    tol = 0.3 * (once.error + once.far_error) / travel  # 8 steps do not meet it
+    tol = 0.3 * once.error / travel  # 8 steps do not meet it
     run, met = run_to_tolerance(starts, wall, 1.0, tol)
     assert met and run.steps_per_period >= 16
-    assert run.error + run.far_error <= tol * travel * 1.01
+    assert run.error <= tol * travel * 1.01
+
     assert run.solves > once.solves  # every run counted
     with pytest.raises(SuperhelixError, match=r"position tolerance = 0: allowed 1e-12 to 0.5"):
         run_to_tolerance(starts, wall, 1.0, 0)
+
+
+def test_error_control_stops_before_a_doubled_run_that_would_be_too_long(monkeypatch):
+    """20 000 periods are allowed at 8 steps a period, not at 16: the control stops unmet
+    after the first run instead of refusing the second after it (a stand-in for the run)."""
+    runs = []
+
+    def fake_run(self, periods, samples=200, progress=None):
+        runs.append(self.steps_per_period)
+        path = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+        return InteractionRun(np.array([0.0, 1.0]), [path], [np.zeros((2, 4))],
+                              [np.zeros(3)], 1.0, self.steps_per_period, 1, 0.0, 1.0)
+
+    monkeypatch.setattr(CoupledMotion, "run", fake_run)
+    run, met = run_to_tolerance([SwimmerStart(_culicoides_gait())], None, 20000.0, 1e-6)
+    assert not met and runs == [8] and run.steps_per_period == 8
 
 
 def test_coupled_motion_refuses_bad_settings_and_a_start_in_contact():
@@ -509,9 +531,9 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
         "swimmers:\n  - species: culicoides_melleus\n    load: {weight: 1}\n":
             r"swimmers\[0\].load: unknown key weight",
         "swimmers:\n  - species: " + "x" * 5000 + "\n":  # the message stays short
-            r"swimmers\[0\].species = 'x{58}…: allowed a name of at most 64 characters$",
+            r"swimmers\[0\].species = 'x+\.\.\.x+': allowed a name of at most 64 characters$",
         "swimmers:\n  - [" + "[1, " * 300 + "1" + "]" * 300 + "]\n":
-            r"swimmers\[0\] = \[\[.{57}…: allowed a mapping",
+            r"swimmers\[0\] = \[\[.*: allowed a mapping",
         "swimmers:\n  - species: culicoides_melleus\n    load: {force: [1, 0, 0], at: head}\n":
             r"swimmers\[0\].load.at = head needs a head",
         "swimmers:\n  - species: culicoides_melleus\n    load: {field: [1, 0, 0]}\n":
@@ -529,6 +551,7 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
         assert cli.main(["interact", "--config", str(layout)]) == 2
         err = capsys.readouterr().err
         assert re.search(message, err) and len(err.strip().splitlines()) == 1, (text, err)
+        assert len(err) < 300, err  # however long the file's values
     assert cli.main(["interact", "--species", "culicoides_melleus", "--periods", "0.25",
                      "--json"]) == 0  # alone: no gap to report
     assert json.loads(capsys.readouterr().out)["closest"] is None

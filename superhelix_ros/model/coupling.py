@@ -396,6 +396,11 @@ class Suspension:
                 what = f"swimmer {i}"
                 if m.head is not None:
                     head = float(self.wall.height(m.head_lab[0])) - m.head.radius
+                    if head < m.head.radius:
+                        raise ContactError(
+                            f"swimmer {i}'s head comes within {head:.3g} of the wall: allowed "
+                            f">= one head radius = {m.head.radius:.3g} (its six points are then "
+                            "off by about 4 % against a sphere's exact wall drag)")
                     if head < height:
                         height, what = head, f"swimmer {i}'s head"
                 self._gaps[i, i] = 2.0 * height  # to its own image

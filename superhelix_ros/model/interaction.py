@@ -52,7 +52,7 @@ from .swimming import PERIOD, SwimResult, body_twist
 from .wall import Wall
 
 __all__ = ["SwimmerStart", "InteractionRun", "CoupledMotion", "certify_gaits", "run_to_tolerance",
-           "check_position_tol",
+           "check_position_tol", "travelled",
            "MAX_CACHE_BYTES",
            "MAX_STEPS", "MAX_SPIN_PER_STEP"]
 
@@ -394,11 +394,13 @@ def run_to_tolerance(starts: Sequence[SwimmerStart], wall: Wall | None, periods:
                      solvers: Mapping[Gait, FilamentSolver] | None = None,
                      progress: Callable[[int, int], None] | None = None
                      ) -> tuple[InteractionRun, bool]:
-    """A coupled run with error control: from ``steps_per_period``, the steps doubled until the
-    end positions' estimate (steps halved plus far-field rules) is within ``tol`` times the
-    largest distance a swimmer travelled (None: one run), at most
-    :data:`MAX_STEPS_PER_PERIOD`; and whether it was met. The run's ``solves`` and
-    ``seconds`` count every run taken. ``progress(done, total)`` per run."""
+    """A coupled run with error control of what more steps reduce: from ``steps_per_period``,
+    the steps doubled until the steps-halved estimate of the end positions is within ``tol``
+    times the largest distance a swimmer travelled (None: one run); and whether it was. It
+    stops unmet at :data:`MAX_STEPS_PER_PERIOD`, or where the doubled run would be longer
+    than :data:`MAX_STEPS` (checked before it, not after). The far rules' part and each
+    swimmer's own resolution are not reduced by steps: the caller adds them. The run's
+    ``solves`` and ``seconds`` count every run taken; ``progress(done, total)`` per run."""
     check_position_tol(tol)
     steps, solves, seconds = steps_per_period, 0, 0.0
     while True:
@@ -409,11 +411,18 @@ def run_to_tolerance(starts: Sequence[SwimmerStart], wall: Wall | None, periods:
         run = replace(run, solves=solves, seconds=seconds)  # what every run cost
         if tol is None:
             return run, True
-        travel = max(float(np.linalg.norm(p[-1] - p[0])) for p in run.positions)
-        met = run.error + run.far_error <= tol * travel
-        if met or 2 * steps > MAX_STEPS_PER_PERIOD:
-            return run, met
+        if run.error <= tol * travelled(run):
+            return run, True
+        try:
+            CoupledMotion.check_settings(2 * steps, periods)
+        except SuperhelixError:  # no more steps per period, or too long a run
+            return run, False
         steps *= 2
+
+
+def travelled(run: InteractionRun) -> float:
+    """The largest distance from start to end of any swimmer of ``run``."""
+    return max(float(np.linalg.norm(p[-1] - p[0])) for p in run.positions)
 
 
 def certify_gaits(starts: Sequence[SwimmerStart], tol: float = TOLERANCE

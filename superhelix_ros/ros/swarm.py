@@ -21,7 +21,13 @@ that meets contact stops with the reason in ``/diagnostics`` (ERROR) and the nod
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # python -m: own SIGINT/SIGTERM before the heavy imports (launch.py)
+    from superhelix_ros.ros.launch import early_stop
+
+    _EARLY_STOP = early_stop()
+
 import math
+import sys
 import threading
 import time
 from typing import Any
@@ -100,18 +106,16 @@ class _Run:
     def _prepare(self, values: dict[str, Any]) -> None:
         starts, wall = _layout(values)
         steps = values["steps_per_period"]
+        if len({(s.gait.k_m, s.gait.c_m) for s in starts}) > 1:  # cheap: before any solve
+            raise SuperhelixError("the swimmers have different physical scales (species): "
+                                  "allowed one species' scales, so that they share one clock")
         results = certify_gaits(starts)
         for result in results.values():
             if result.accuracy is not None and not result.accuracy.converged:
                 raise SuperhelixError(f"a swimmer's gait cannot be certified alone: "
                                       f"{result.accuracy.summary()}")
         solvers = {gait: r.solver for gait, r in results.items()}
-        gaits = list(results)
-        scales = {(g.k_m, g.c_m) for g in gaits}
-        if len(scales) > 1:
-            raise SuperhelixError("the swimmers have different physical scales (species): "
-                                  "allowed one species' scales, so that they share one clock")
-        first = gaits[0]
+        first = list(results)[0]
         self.scales = (Scales.from_wave(first.k_m, first.c_m) if first.has_scales else
                        Scales(1.0, 1.0))
         self.motion = CoupledMotion(starts, wall, steps_per_period=steps, solvers=solvers)
@@ -443,3 +447,7 @@ def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> 
     opts, argv = parse_args(_parser(), argv)
     use_one_blas_thread()
     return run("swarm_node", argv, SwarmNode, opts.duration, stop=stop)
+
+
+if __name__ == "__main__":
+    sys.exit(main(stop=_EARLY_STOP))
