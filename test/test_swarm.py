@@ -3,6 +3,8 @@ private graph (its own ROS_DOMAIN_ID, conftest)."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -208,3 +210,12 @@ def test_swarm_pause_step_and_reset_work_as_on_the_single_swimmer_node(graph):
     sc = node.run.scales
     assert np.allclose(x, sc.to_si_length(np.array([100.0, 0.0, 0.0])), atol=1e-15)
     assert from_time(mon.latest("/swimmer_1/pose").header.stamp) == 0.0
+
+
+def test_swarm_module_runs_as_the_node_and_refuses_a_bad_parameter_in_one_line():
+    """``python -m superhelix_ros.ros.swarm`` is the node (it once imported and exited 0)."""
+    done = subprocess.run([sys.executable, "-m", "superhelix_ros.ros.swarm", "--ros-args", "-p",
+                           "count:=999"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert "count = 999: allowed 1 to 16" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
