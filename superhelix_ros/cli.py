@@ -70,7 +70,10 @@ def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float |
         aspect = 1.0 if args.head_aspect is None else args.head_aspect
         head = Head(args.head_radius, aspect, args.head_gap)
     elif args.head_aspect is not None or args.head_gap is not None:
-        raise SuperhelixError("--head-aspect and --head-gap need --head-radius")
+        given = [o for o, v in (("--head-aspect", args.head_aspect), ("--head-gap", args.head_gap))
+                 if v is not None]
+        raise SuperhelixError(f"{' and '.join(given)} need{'s' if len(given) == 1 else ''} "
+                              "--head-radius")
     if args.species:
         sp = get_species(args.species)
         gait = preset(sp.name, chi, **overrides)

@@ -241,7 +241,7 @@ def load_layout(path: str | Path) -> tuple[list[SwimmerStart], Wall | None]:
             raise SuperhelixError(f"layout {path}: wall = {_shown(spec)}: allowed a mapping with "
                                   "point and normal (3 numbers each)")
         normal = _vector("wall.normal", spec["normal"])
-        if not np.linalg.norm(normal) > 0:
-            raise SuperhelixError("wall.normal = [0, 0, 0]: allowed a non-zero vector")
+        if not np.linalg.norm(normal) > 1e-300:
+            raise SuperhelixError(f"wall.normal = {normal.tolist()}: allowed a non-zero vector")
         wall = Wall(_vector("wall.point", spec["point"]), normal)
     return starts, wall
