@@ -327,9 +327,10 @@ def cmd_interact(args: argparse.Namespace) -> int:
     length = lengths[0]
     closest = run.closest if np.isfinite(run.closest) else None  # alone, nothing is near
     span = float(run.times[-1])
-    resolution = single * travelled(run)  # each swimmer's own resolution, over its travel
+    travel = travelled(run)
+    resolution = single * travel  # each swimmer's own resolution, over its travel
     error = run.error + run.far_error + resolution
-    met = None if args.position_tol is None else error <= args.position_tol * travelled(run)
+    met = None if args.position_tol is None else error <= args.position_tol * travel
     swimmers = [{"U_mean": u.tolist(), "start": p[0].tolist(), "end": p[-1].tolist(),
                  "end_orientation": q[-1].tolist()}
                 for u, p, q in zip(run.mean_velocity, run.positions, run.quaternions,
@@ -814,9 +815,9 @@ def build_parser() -> argparse.ArgumentParser:
     inter.add_argument("--tol", type=float, default=TOLERANCE,
                        help=f"relative tolerance of each swimmer alone (default {TOLERANCE:g})")
     inter.add_argument("--position-tol", type=float, metavar="TOL",
-                       help="error control: the steps per period doubled until the end "
-                            "positions' estimate is within TOL of the largest distance "
-                            "travelled, 1e-12 to 0.5 (default: one run)")
+                       help="error control: the steps per period doubled until the "
+                            "steps-halved estimate of the end positions is within TOL of the "
+                            "largest distance travelled, 1e-12 to 0.5 (default: one run)")
     inter.add_argument("--json", action="store_true", help="one JSON object on stdout")
     _add_load_arguments(inter, "the same load on every side-by-side swimmer (with --config: "
                                "each swimmer's load: in the file)")

@@ -56,9 +56,9 @@ __all__ = ["Placement", "PhaseResponse", "CoupledResult", "Suspension", "Contact
 MIN_GAP_RADII = 5.0
 #: Far interactions on coarse rules (docs/model.md §9.1): each filament's side of a kernel
 #: across a gap d is interpolated along its parameter from the fewest Gauss–Legendre nodes
-#: that interpolate ``1/|X(s') - p|`` to ``FAR_TOL`` (relative to its largest value) for probe
-#: points p at distance d from the centreline; where that takes more than ``FAR_MAX_SHARE``
-#: of the solver's own nodes (near contact), the full rule is used.
+#: that interpolate ``1/|X(s') - p|`` to ``FAR_TOL`` (relative to its variation along the
+#: filament) for probe points p at distance d from the centreline; where that takes more than
+#: ``FAR_MAX_SHARE`` of the solver's own nodes (near contact), the full rule is used.
 FAR_TOL = 1e-4
 FAR_MAX_SHARE = 0.6
 #: Far rules a phase response keeps (the most recently used node counts; gaps in different
@@ -117,7 +117,7 @@ class PhaseResponse:
         self._mobility: np.ndarray | None = None
         self.size = 3 * self.snap.X.shape[0]
         #: the head (None without): its elimination, the forces of its unit loads on the
-        #: filament, its Faxén rows and its six points (:class:`HeadPoints`)
+        #: filament, its Faxén rows and its six points (:class:`_HeadResponse`)
         self.head = None if balance is None else _HeadResponse(solver, self.snap, forces,
                                                                balance)
         self._alone: np.ndarray | None = None
@@ -607,7 +607,7 @@ class Suspension:
             head = m.head
             if head is not None:
                 hrows = slice(lo + k, lo + k + 6)
-                Rh = m.solver.head.resistance()
+                Rh = m.solver.head.resistance()  # also for the coupling rows below
                 flows = head_flow_fields(m.snap.X, head.centre, m.solver.head)
                 system[rows, hrows] = -8.0 * math.pi * proj @ flows.reshape(-1, 6)
                 system[hrows, hrows] += np.eye(6)
@@ -623,7 +623,6 @@ class Suspension:
                 KL = K @ load
                 system[rows, cols] += proj @ KL[:m.size]
                 if head is not None:  # a = Cᵀ u_head, u = -(1/8π) K L x
-                    Rh = m.solver.head.resistance()
                     system[hrows, cols] -= Rh @ head.cluster.T @ KL[m.size:] / (8.0 * math.pi)
         tables = [b[5] for b in blocks]
         return system, rhs, [int(e) for e in edges], total, tables

@@ -48,7 +48,7 @@ from .gait import Gait
 from .kinematics import GAUSS, Pose, magnus_step, rkmk_steps, rotation_z, se3_exp
 from .loads import MAX_LOAD_TWIST, Load, LoadError
 from .solvers import make_solver
-from .swimming import PERIOD, SwimResult, body_twist
+from .swimming import PERIOD, SwimResult, body_twist, c0_wrench
 from .wall import Wall
 
 __all__ = ["SwimmerStart", "InteractionRun", "CoupledMotion", "certify_gaits", "run_to_tolerance",
@@ -180,7 +180,7 @@ class CoupledMotion:
         size = start.load.magnitude(solver.head_centre)
         drift = turn = 0.0
         for g in (0.0, *GAUSS, 1.0):
-            mobility = np.linalg.inv(self._response(solver, start.phase + g * dt).resist)
+            mobility = self._response(solver, start.phase + g * dt).mobility
             drift = max(drift, float(np.linalg.norm(mobility, 2)))
             turn = max(turn, float(np.linalg.norm(mobility[3:], 2)))
         if not drift * size <= MAX_LOAD_TWIST:
@@ -248,11 +248,9 @@ class CoupledMotion:
             wrench = None
             if start.load is not None and start.load.active:
                 # about the body origin in body components (the field at the run's time t),
-                # then into the solve frame (c = 0), like swimming.Swimmer
-                wrench = start.load.body_wrench(t, pose.rotation, solver.head_centre)
-                if kc:
-                    back = rotation_z(kc * phase)
-                    wrench = np.concatenate([back @ wrench[:3], back @ wrench[3:]])
+                # then into the solve frame (c = 0) at the swimmer's phase
+                wrench = c0_wrench(start.load.body_wrench(t, pose.rotation, solver.head_centre),
+                                   kc, phase)
             placements.append(Placement(solver, phase, turn, pose.x, wrench))
         suspension = Suspension(placements, self.wall, responses=self._response,
                                 far_field=self.far_field if far_field is None else far_field)

@@ -229,6 +229,16 @@ def body_twist(xi0: np.ndarray, kc: float, t: float) -> np.ndarray:
     return np.concatenate([rot @ xi0[:3], rot @ xi0[3:] + np.array([0.0, 0.0, kc])])
 
 
+def c0_wrench(wrench: np.ndarray, kc: float, t: float) -> np.ndarray:
+    """A force and torque (about the body origin) from body components into the frame
+    co-rotating with the major wave (the c = 0 frame of :func:`body_twist`): ``R_z(Kct)``
+    on each."""
+    if kc == 0.0:
+        return wrench
+    back = rotation_z(kc * t)
+    return np.concatenate([back @ wrench[:3], back @ wrench[3:]])
+
+
 @dataclass(frozen=True)
 class SwimmerState:
     """Real-time state: simulation time (dimensionless) and the lab pose of the body frame."""
@@ -318,11 +328,8 @@ class Swimmer:
     def _drift0(self, t: float, load: Load, rotation: np.ndarray, mobility: np.ndarray
                 ) -> np.ndarray:
         """``R_0(t)⁻¹ E_0``: the load's twist in the c = 0 frame (E rotated into it)."""
-        wrench = load.body_wrench(t, rotation, self.head_centre)
-        if self._kc != 0.0:
-            back = rotation_z(self._kc * t)  # body → c = 0 frame
-            wrench = np.concatenate([back @ wrench[:3], back @ wrench[3:]])
-        return mobility @ wrench
+        return mobility @ c0_wrench(load.body_wrench(t, rotation, self.head_centre),
+                                    self._kc, t)
 
     def shape_rotation(self, t: float) -> np.ndarray:
         """``R_z(-Kct)``: the body-frame shape at t is the c = 0 shape rotated by this."""

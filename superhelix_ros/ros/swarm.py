@@ -120,15 +120,12 @@ class _Run:
                        Scales(1.0, 1.0))
         self.motion = CoupledMotion(starts, wall, steps_per_period=steps, solvers=solvers)
         self.wall = wall
-        self.poses = [s.pose for s in starts]
-        self.t = 0.0
         self.dt = PERIOD / steps
         self.body_length = solvers[first].length0
+        self.reset()
         self.motion.coupled(0.0, self.poses)  # the start is checked for contact now
         #: what the far rules change, measured at the first solve that used them
         self.far_error: float | None = None
-        self.twists = [self.motion.alone(i, 0.0) for i in range(len(starts))]
-        self.error = ""
 
     @property
     def count(self) -> int:
