@@ -10,7 +10,7 @@ nothing asserted).
    estimate and the difference between the two results.
 2. What each step of the solver gained, per time sample of Tenebrio (opposite) at its
    certified modes with its two truncations: equal panels → Chebyshev panels, three LUs → one
-   block factorisation.
+   block factorisation, the assembly on one thread → on the cores side by side.
 3. ``superhelix table`` (16 certified cases) in this process: total time and largest estimate.
 
 Targets of issue 11 (2 cores): simulate ≥ 4× faster than the reference at the same accuracy,
@@ -78,6 +78,7 @@ def solver_steps(repeat: int) -> None:
     from superhelix_ros.model.certify import COARSE_MODES
     from superhelix_ros.model.quadrature import Discretisation
     from superhelix_ros.model.resolution import GRADING, Resolution
+    from superhelix_ros.model.workers import set_solver_threads, solver_threads
 
     gait = preset("tenebrio_molitor", "opposite")
     res = swim(gait).resolution
@@ -103,7 +104,13 @@ def solver_steps(repeat: int) -> None:
               f"{separate:6.3f} s, one block LU {block:6.3f} s")
     old = rows[0][2] + rows[0][3]
     new = rows[1][2] + rows[1][4]
-    print(f"  per sample: {old:.3f} s -> {new:.3f} s ({old / new:.1f}x)")
+    print(f"  per sample: {old:.3f} s -> {new:.3f} s ({old / new:.1f}x), assembly on "
+          f"{solver_threads()} threads")
+    set_solver_threads(1)
+    serial = best(lambda s=solver, sn=snap: s.galerkin_matrix(sn), repeat)
+    set_solver_threads(None)
+    print(f"  the Chebyshev assembly on one thread {serial:6.3f} s, on {solver_threads()} "
+          f"{rows[1][2]:6.3f} s ({serial / rows[1][2]:.2f}x)")
 
 
 def table() -> None:

@@ -9,17 +9,27 @@ never changes threads; programs call :func:`use_one_blas_thread` once at start-u
 
 from __future__ import annotations
 
+import os
+
 __all__ = ["use_one_blas_thread"]
+
+_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 _limiter = None
 
 
 def use_one_blas_thread() -> None:
-    """Limit every loaded BLAS/OpenMP pool to one thread for the rest of the process
-    (threadpoolctl; idempotent; a missing threadpoolctl leaves the defaults)."""
+    """Limit every BLAS/OpenMP pool to one thread for the rest of the process: those loaded
+    now through threadpoolctl, those loaded later (and child processes) through
+    ``OPENBLAS_NUM_THREADS`` and its kin (idempotent; a missing threadpoolctl leaves the loaded
+    ones at their defaults)."""
     global _limiter
     if _limiter is not None:
         return
+    # a BLAS loaded later (scipy's own OpenBLAS, on the first solve) reads these when it loads;
+    # threadpoolctl below only reaches the libraries already loaded
+    for name in _THREAD_VARIABLES:
+        os.environ[name] = "1"
     try:
         import numpy  # noqa: F401 - load the BLAS so that threadpoolctl sees it
         from threadpoolctl import threadpool_limits

@@ -18,12 +18,15 @@ from .errors import ResolutionError
 from .filament import FilamentSolver, ForceOperator, Snapshot
 from .quadrature import legendre_table, log_eigenvalues
 from .resolution import RCOND_MIN
+from .workers import map_in_threads
 
 __all__ = ["SbtSolver"]
 
 #: Upper bound on the elements of one temporary kernel block: memory stays bounded and the
 #: block stays cache-sized (2^18 was 12 % faster than 2^21 serially, and scales better on 2 cores).
 _BLOCK_ELEMENTS = 1 << 18
+#: Below this ``Q² M`` a system is assembled in one thread (threads cost more than they gain).
+_THREADED_WORK = 1 << 22
 _PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
 
@@ -57,32 +60,58 @@ class SbtSolver(FilamentSolver):
         H = np.empty((7, q, M))
         tt = np.stack([snap.tangent[:, a] * snap.tangent[:, b] for a, b in _PAIRS])
         Z = (self.c0 - 2.0 - self._Ln)[None, :] * P
-        block = max(1, _BLOCK_ELEMENTS // (7 * q))
-        for lo in range(0, q, block):
-            rows = slice(lo, min(q, lo + block))
-            comp = [snap.X[None, :, a] - snap.X[rows, a, None] for a in range(3)]
-            mask = d.panel[rows, None] != d.panel[None, :]
-            dist = np.sqrt(comp[0] ** 2 + comp[1] ** 2 + comp[2] ** 2)
-            inv = np.where(mask, 1.0 / np.where(mask, dist, 1.0), 0.0)
-            ds = np.abs(snap.s[None, :] - snap.s[rows, None])
-            invs = np.where(mask, 1.0 / np.where(mask, ds, 1.0), 0.0)
-            inv3 = inv**3
-            kern = np.empty((7,) + inv.shape)
+        local_delta = (self.c0 + 2.0 - self._Ln)[None, :]
+        p = d.order
+        rows_per = max(p, _BLOCK_ELEMENTS // (7 * q) // p * p)  # whole panels per block
+        X, s = snap.X, snap.s
+
+        def fill(lo: int) -> None:
+            hi = min(q, lo + rows_per)
+            rows, b = slice(lo, hi), hi - lo
+            # the rows' own-panel entries (the block holds whole panels: node i is in panel
+            # i // p), integrated on the split rules instead
+            first = (lo + np.arange(b)) // p * p
+            own = (np.repeat(np.arange(b), p), (first[:, None] + np.arange(p)).ravel())
+            comp = [X[None, :, a] - X[rows, a, None] for a in range(3)]
+            inv = comp[0] * comp[0]
+            inv += comp[1] * comp[1]
+            inv += comp[2] * comp[2]
+            inv[own] = 1.0
+            np.sqrt(inv, out=inv)
+            np.divide(1.0, inv, out=inv)
+            invs = np.abs(s[None, :] - s[rows, None])
+            invs[own] = 1.0
+            np.divide(1.0, invs, out=invs)
+            inv3 = inv * inv
+            inv3 *= inv
+            kern = np.empty((7, b, q))
             np.subtract(inv, invs, out=kern[0])
-            for k, (a, b) in enumerate(_PAIRS, start=1):
-                np.multiply(comp[a] * inv3, comp[b], out=kern[k])
-                kern[k] -= tt[k - 1, rows, None] * invs
-            H[:, rows] = (kern.reshape(-1, q) @ Pw).reshape(7, -1, M)
-            H[0, rows] += (self.c0 + 2.0 - self._Ln)[None, :] * P[rows]
+            for k, (a, c) in enumerate(_PAIRS, start=1):
+                np.multiply(comp[a], comp[c], out=kern[k])
+                kern[k] *= inv3
+                np.multiply(tt[k - 1, rows, None], invs, out=inv)  # inv is free again
+                kern[k] -= inv
+            kern[:, own[0], own[1]] = 0.0
+            H[:, rows] = (kern.reshape(-1, q) @ Pw).reshape(7, b, M)
+            H[0, rows] += local_delta * P[rows]
             H[1:, rows] += self._local_block(snap, rows, P) + tt[:, rows, None] * Z[None, rows]
-        G = Pw.T[None] @ H
-        A = np.zeros((M, 3, M, 3))
-        for a in range(3):
-            A[:, a, :, a] += G[0]
+
+        G = np.empty((7, M, M))
+
+        def contract(c: int) -> None:
+            np.matmul(Pw.T, H[c], out=G[c])
+
+        # row blocks, then components, side by side (numpy releases the GIL)
+        serial = q * q * M < _THREADED_WORK
+        map_in_threads(fill, range(0, q, rows_per), serial)
+        map_in_threads(contract, range(7), serial)
+        A = np.empty((M, 3, M, 3))
         for k, (a, b) in enumerate(_PAIRS, start=1):
-            A[:, a, :, b] += G[k]
-            if a != b:
-                A[:, b, :, a] += G[k]
+            if a == b:
+                np.add(G[0], G[k], out=A[:, a, :, a])
+            else:
+                A[:, a, :, b] = G[k]
+                A[:, b, :, a] = G[k]
         return A.reshape(3 * M, 3 * M), P
 
     def _local_block(self, snap: Snapshot, rows: slice, P: np.ndarray) -> np.ndarray:

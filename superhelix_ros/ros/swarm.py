@@ -440,9 +440,11 @@ def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> 
     """Entry point of ``swarm_node``: run until SIGINT/SIGTERM (or --duration), exit 0; a bad
     layout exits 2 with one line."""
     from ..blas import use_one_blas_thread
+    from ..model.workers import set_solver_threads
 
     opts, argv = parse_args(_parser(), argv)
     use_one_blas_thread()
+    set_solver_threads(1)  # phases being prepared leave the other core to the stepping loop
     return run("swarm_node", argv, SwarmNode, opts.duration, stop=stop)
 
 

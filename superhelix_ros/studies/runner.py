@@ -34,6 +34,7 @@ def _worker_start(pids) -> None:
     finished rows and stops the workers); the worker's pid is reported to the parent; and on
     Linux the worker gets SIGTERM when the parent dies (no orphans after a kill -9)."""
     from ..blas import use_one_blas_thread
+    from ..model.workers import set_solver_threads
 
     parent = os.getppid()
     try:  # first, so that a parent killed from here on takes the worker with it
@@ -45,6 +46,7 @@ def _worker_start(pids) -> None:
     if os.getppid() != parent:  # the parent died before the signal was armed
         os._exit(0)
     use_one_blas_thread()
+    set_solver_threads(1)  # one worker process per core already
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     pids.put(os.getpid())
 
