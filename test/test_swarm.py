@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -108,28 +109,39 @@ def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph, tmp
     assert client.wait_for_services(10.0)
     assert mon.wait_for("/swimmer_1/pose", 2, timeout=60)
     for name, value, words in (("count", 17, "count = 17: allowed 1 to 16"),
-                               ("spacing", 0.1, "come within"),
                                ("steps_per_period", 5, "allowed an even integer"),
                                ("real_time_factor", 1e9, "allowed 1e-3 to 1e3"),
                                ("layout", "/nonexistent.yaml", "cannot read the layout"),
-                               ("layout", str(tiny), "cannot be solved"),
                                ("count", 2.5, "count = 2.5 must be an integer"),
                                ("spacing", "far", "spacing = 'far' must be a number"),
                                ("bogus", 1, "unknown parameter bogus: allowed layout")):
         (res,) = graph.wait(client.set_parameters([Parameter(name, value=value)]),
                             timeout=60).results
         assert not res.successful and words in res.reason, (name, res.reason)
+    # what needs the solver is prepared in the background: accepted, then put back with the
+    # reason on /diagnostics
+    running = node.run
+    for name, value, words in (("spacing", 0.1, "come within"),
+                               ("layout", str(tiny), "cannot be solved")):
+        (res,) = graph.wait(client.set_parameters([Parameter(name, value=value)]),
+                            timeout=60).results
+        assert res.successful, res.reason
+        assert Graph.until(lambda n=name, v=value: node.get_parameter(n).value != v,
+                           timeout=60), name  # put back
+        assert words in node.layout_error and node.run is running, node.layout_error
+        assert node.layout_error.startswith("layout change failed, keeping the running layout")
     assert node.run.count == 2 and node.get_parameter("count").value == 2
     (res,) = graph.wait(client.set_parameters([Parameter("count", value=3)]),
                         timeout=60).results
     assert res.successful, res.reason
     assert mon.wait_for("/swimmer_2/pose", 2, timeout=60)
-    assert node.run.count == 3
+    assert node.run.count == 3 and node.layout_error == ""  # a success clears the error
     one = tmp_path / "one.yaml"
     one.write_text("swimmers:\n  - species: culicoides_melleus\n")
     (res,) = graph.wait(client.set_parameters([Parameter("layout", value=str(one))]),
                         timeout=60).results
-    assert res.successful and node.run.count == 1
+    assert res.successful
+    assert Graph.until(lambda: node.run.count == 1, timeout=60)
     (res,) = graph.wait(client.set_parameters([Parameter("count", value=2)]),
                         timeout=60).results
     assert not res.successful and "count would do nothing" in res.reason
@@ -176,6 +188,47 @@ def test_swarm_stops_a_run_that_meets_contact_and_stays_up(graph, tmp_path):
     assert graph.call(pause, SetBool.Request(data=True)).success
     assert graph.call(reset, Trigger.Request()).success  # the stop is cleared
     assert not node.run.error and node.run.t == 0.0
+
+
+def test_a_layout_being_prepared_leaves_services_answering_and_a_newer_request_wins(
+        graph, monkeypatch):
+    """Certifying a new layout's gaits happens off the executor: the parameter call returns,
+    ~/pause answers and /diagnostics says what is prepared; of two requests the newer wins."""
+    import superhelix_ros.ros.swarm as swarm
+
+    release, entered = threading.Event(), threading.Event()
+    real = swarm.certify_gaits
+
+    def slow(starts, *args, **kwargs):
+        entered.set()
+        assert release.wait(60)
+        return real(starts, *args, **kwargs)
+
+    mon = graph.spin(TopicMonitor(_topics(4), context=graph.context))
+    node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
+        Parameter("real_time_factor", value=1000.0)]))
+    monkeypatch.setattr(swarm, "certify_gaits", slow)
+    client = AsyncParameterClient(mon, "swarm")
+    assert client.wait_for_services(10.0)
+    running = node.run
+    (res,) = graph.wait(client.set_parameters([Parameter("count", value=3)]),
+                        timeout=30).results
+    assert res.successful, res.reason
+    assert entered.wait(30) and node.preparing == "3 swimmers"
+    pause = mon.create_client(SetBool, "/swarm/pause", qos_profile=SERVICE_QOS)
+    assert graph.call(pause, SetBool.Request(data=False), timeout=30).success  # answered
+    assert mon.wait_for("/diagnostics", 1, timeout=10, after=time.monotonic())
+    status = mon.latest("/diagnostics").status[0]
+    assert "(preparing a new layout of 3 swimmers)" in status.message
+    (res,) = graph.wait(client.set_parameters([Parameter("count", value=4)]),
+                        timeout=30).results
+    assert res.successful and node.run is running
+    release.set()  # the first request stops at its next solve; the second becomes the run
+    assert Graph.until(lambda: node.run is not running, timeout=60)
+    assert node.run.count == 4 and node.preparing == ""
+    assert mon.wait_for("/swimmer_3/pose", 2, timeout=60)
+    time.sleep(0.5)
+    assert node.run.count == 4  # the superseded request never replaced it
 
 
 def test_swarm_pause_step_and_reset_work_as_on_the_single_swimmer_node(graph):

@@ -423,14 +423,15 @@ def travelled(run: InteractionRun) -> float:
     return max(float(np.linalg.norm(p[-1] - p[0])) for p in run.positions)
 
 
-def certify_gaits(starts: Sequence[SwimmerStart], tol: float = TOLERANCE
-                  ) -> dict[Gait, SwimResult]:
+def certify_gaits(starts: Sequence[SwimmerStart], tol: float = TOLERANCE,
+                  progress: Callable[[str], None] | None = None) -> dict[Gait, SwimResult]:
     """Each distinct gait of ``starts`` swum alone and certified to ``tol`` (in the order
-    met): its solver (``result.solver``) is the resolution the coupled run should use."""
+    met): its solver (``result.solver``) is the resolution the coupled run should use.
+    ``progress`` is :func:`~.certify.swim`'s (called after every solve)."""
     results: dict[Gait, SwimResult] = {}
     for start in starts:
         if start.gait not in results:
-            results[start.gait] = swim(start.gait, tol=tol)
+            results[start.gait] = swim(start.gait, tol=tol, progress=progress)
     return results
 
 

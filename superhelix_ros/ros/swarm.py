@@ -12,9 +12,14 @@ the smallest gap met. A coupled step costs tens of milliseconds, so the run goes
 The layout comes from ``layout`` (a layout YAML file, :mod:`superhelix_ros.layouts`) or, when
 that is empty, from ``species``, ``chirality``, ``count``, ``spacing`` and ``wall_distance``
 (side by side along x, like ``superhelix interact``; lengths in model units). A change of any
-of these is validated whole (the gaits certified, the start checked for contact) and restarts
-the run from the new layout; a refused change says why and leaves the run as it was. A run
-that meets contact stops with the reason in ``/diagnostics`` (ERROR) and the node stays up.
+of these is checked at once where that is cheap (types, ranges, the layout file, one species'
+scales: a refused change says why and leaves everything as it was); the new run is then
+prepared in the background (the gaits certified, the start checked for contact) while the
+running layout goes on and every service answers, and it replaces the run once ready (a newer
+request supersedes an older one). A preparation that fails is logged and reported on
+``/diagnostics`` (ERROR, until a layout change succeeds) and the parameters are put back to
+the running layout. A run that meets contact stops with the reason in ``/diagnostics``
+(ERROR) and the node stays up.
 ``~/pause`` (SetBool), ``~/step`` (Trigger: one coupled step, while paused) and ``~/reset``
 (Trigger: back to the start, a stopped run included) work as on the single swimmer's node.
 """
@@ -30,6 +35,7 @@ import math
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -82,6 +88,8 @@ SWARM_PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 #: rclpy's own parameters.
 BUILTIN = {"use_sim_time", "start_type_description_service"}
+#: parameters that make a new run (the others change the running one)
+LAYOUT_KEYS = frozenset(SWARM_PARAMETERS) - {"real_time_factor", "cloud_every"}
 #: The side-by-side settings by their parameter names, in messages.
 _NAMES = {"count": "count", "spacing": "spacing", "wall_distance": "wall_distance"}
 #: Wall marker size in body lengths.
@@ -90,12 +98,19 @@ _LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+class _Superseded(Exception):
+    """Raised inside a layout's preparation once a newer request (or the node's end) came."""
+
+
 class _Run:
     """One prepared run: the motion, its SI scales, the wall, the current poses and time."""
 
-    def __init__(self, values: dict[str, Any]) -> None:
+    def __init__(self, values: dict[str, Any],
+                 progress: Callable[[str], None] | None = None) -> None:
+        #: the layout's parameter values this run was made from
+        self.values = {k: values[k] for k in LAYOUT_KEYS}
         try:
-            self._prepare(values)
+            self._prepare(values, progress)
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as err:
             if isinstance(err, SuperhelixError):
                 raise
@@ -103,13 +118,11 @@ class _Run:
                                   ": allowed gaits within the ranges of docs/model.md §1"
                                   ) from None
 
-    def _prepare(self, values: dict[str, Any]) -> None:
-        starts, wall = _layout(values)
+    def _prepare(self, values: dict[str, Any], progress: Callable[[str], None] | None
+                 ) -> None:
+        starts, wall = layout_starts(values)
         steps = values["steps_per_period"]
-        if len({(s.gait.k_m, s.gait.c_m) for s in starts}) > 1:  # cheap: before any solve
-            raise SuperhelixError("the swimmers have different physical scales (species): "
-                                  "allowed one species' scales, so that they share one clock")
-        results = certify_gaits(starts)
+        results = certify_gaits(starts, progress=progress)
         for result in results.values():
             if result.accuracy is not None and not result.accuracy.converged:
                 raise SuperhelixError(f"a swimmer's gait cannot be certified alone: "
@@ -149,16 +162,23 @@ class _Run:
             self.far_error = self.motion.far_field_error(*self.motion.far_seen[0])
 
 
-def _layout(values: dict[str, Any]) -> tuple[list[SwimmerStart], Wall | None]:
+def layout_starts(values: dict[str, Any]) -> tuple[list[SwimmerStart], Wall | None]:
+    """The swimmers' starts and the wall of the parameter values (no solve: cheap), one
+    species' scales checked."""
     if values["layout"]:
-        return load_layout(values["layout"])
-    gait = gait_from(values["species"], values["chirality"])
-    distance = values["wall_distance"]
-    if not (math.isfinite(distance) and distance >= 0):
-        raise SuperhelixError(f"wall_distance = {distance!r}: allowed 0 (no wall) or a "
-                              "positive distance")
-    return side_by_side(gait, values["count"], values["spacing"],
-                        distance if distance > 0 else None, names=_NAMES)
+        starts, wall = load_layout(values["layout"])
+    else:
+        gait = gait_from(values["species"], values["chirality"])
+        distance = values["wall_distance"]
+        if not (math.isfinite(distance) and distance >= 0):
+            raise SuperhelixError(f"wall_distance = {distance!r}: allowed 0 (no wall) or a "
+                                  "positive distance")
+        starts, wall = side_by_side(gait, values["count"], values["spacing"],
+                                    distance if distance > 0 else None, names=_NAMES)
+    if len({(s.gait.k_m, s.gait.c_m) for s in starts}) > 1:
+        raise SuperhelixError("the swimmers have different physical scales (species): "
+                              "allowed one species' scales, so that they share one clock")
+    return starts, wall
 
 
 _KINDS = {str: "a string", int: "an integer", float: "a number"}
@@ -202,7 +222,13 @@ class SwarmNode(Node):
         self.paused = False
         self._anchor = True  # the pacing starts anew (a new run, a resume, a reset)
         self.run = _Run(values)
-        self._candidate: _Run | None = None
+        #: a new layout's values accepted by _on_set, for _post_set
+        self._requested: tuple[dict[str, Any], int] | None = None
+        self._generation = 0  # of layout requests: the newest wins
+        self._outcome: _Run | str | None = None  # a prepared run, or why it failed
+        self.preparing = ""  # what is being prepared, for /diagnostics
+        self.layout_error = ""  # the last failed layout change, until one succeeds
+        self._closed = False
         self.publishers_by_swimmer: list[dict[str, Any]] = []
         self._make_publishers(self.run.count)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
@@ -213,7 +239,6 @@ class SwarmNode(Node):
         self._window = (time.monotonic(), 0.0, 0)  # since: wall time; cost, steps
         self._rtf = 0.0
         self._cost = 0.0
-        self._closed = False
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
         self._publish_wall()
@@ -221,6 +246,7 @@ class SwarmNode(Node):
         self.create_service(Trigger, "~/step", self._on_step, qos_profile=SERVICE_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=SERVICE_QOS)
         self.create_timer(1.0, self._diagnose)
+        self.create_timer(0.1, self._housekeeping)
         self._thread = threading.Thread(target=self._loop, name="swarm-steps", daemon=True)
         self._thread.start()
 
@@ -231,14 +257,14 @@ class SwarmNode(Node):
         return values
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
-        """Validate the whole new parameter set: a new run is prepared (gaits certified, start
-        checked), kept for the post-set callback; a failure is the reason."""
+        """Validate the whole new parameter set at once where that is cheap (types, ranges,
+        the layout file, one species); a new layout is then prepared in the background
+        (:meth:`_post_set`): its failure is reported and the parameters put back."""
         unknown = sorted({p.name for p in params} - set(SWARM_PARAMETERS) - BUILTIN)
         if unknown:
             return SetParametersResult(successful=False, reason=(
                 f"unknown parameter {', '.join(unknown)}: allowed {', '.join(SWARM_PARAMETERS)}"))
         values = self._values(params)
-        layout_keys = set(SWARM_PARAMETERS) - {"real_time_factor", "cloud_every"}
         side = {"species", "chirality", "count", "spacing", "wall_distance"}
         try:
             _check(values)
@@ -247,23 +273,74 @@ class SwarmNode(Node):
                 raise SuperhelixError(f"layout = {values['layout']!r} gives the swimmers: "
                                       f"{', '.join(moot)} would do nothing (set layout to '' "
                                       "for the side-by-side parameters)")
-            if any(p.name in layout_keys for p in params):
-                self._candidate = _Run(values)
+            self._requested = None
+            if any(p.name in LAYOUT_KEYS for p in params):
+                starts, _ = layout_starts(values)
+                self._requested = (values, len(starts))
         except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError) as err:
             self.get_logger().warning(f"parameter change refused: {err}")
             return SetParametersResult(successful=False, reason=str(err))
         return SetParametersResult(successful=True)
 
     def _post_set(self, params: list[Parameter]) -> None:
-        candidate, self._candidate = self._candidate, None
-        if candidate is not None:
-            with self.lock:
-                self.run = candidate
-                self._make_publishers(candidate.count)
+        requested, self._requested = self._requested, None
+        if requested is None:
+            return
+        values, count = requested
+        with self.lock:
+            self._generation += 1  # an older preparation stops at its next solve
+            generation = self._generation
+            if {k: values[k] for k in LAYOUT_KEYS} == self.run.values:
+                self.preparing = ""  # back to the running layout (e.g. put back after a failure)
+                return
+            self.preparing = f"{count} swimmers"
+        self.get_logger().info(f"preparing a new layout of {count} swimmers (each gait "
+                               "certified alone first); the running layout goes on meanwhile")
+        threading.Thread(target=self._prepare, args=(values, generation),
+                         name="swarm-layout", daemon=True).start()
+
+    def _prepare(self, values: dict[str, Any], generation: int) -> None:
+        """Make the run of ``values`` (worker thread); hand it, or its failure, to
+        :meth:`_housekeeping` unless a newer request came meanwhile."""
+        def still_wanted(_note: str) -> None:
+            if generation != self._generation or self._closed:
+                raise _Superseded
+
+        try:
+            outcome: _Run | str = _Run(values, progress=still_wanted)
+        except _Superseded:
+            return
+        except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError,
+                MemoryError) as err:
+            outcome = str(err)
+        with self.lock:
+            if generation == self._generation:
+                self._outcome = outcome
+
+    def _housekeeping(self) -> None:
+        """On the executor: swap in a prepared run, or report a failed one and put the
+        running layout's values back in the parameters."""
+        with self.lock:
+            outcome, self._outcome = self._outcome, None
+            if outcome is None:
+                return
+            self.preparing = ""
+            if isinstance(outcome, _Run):
+                self.run = outcome
+                self.layout_error = ""
+                self._make_publishers(outcome.count)
                 self._window = (time.monotonic(), 0.0, 0)
+            else:
+                self.layout_error = (f"layout change failed, keeping the running layout: "
+                                     f"{outcome}")
+                running = self.run.values
+        if isinstance(outcome, _Run):
             self._publish_wall()
-            self.get_logger().info(f"new layout: {candidate.count} swimmers, "
-                                   f"{'a wall' if candidate.wall is not None else 'no wall'}")
+            self.get_logger().info(f"new layout: {outcome.count} swimmers, "
+                                   f"{'a wall' if outcome.wall is not None else 'no wall'}")
+            return
+        self.get_logger().error(self.layout_error)
+        self.set_parameters([Parameter(k, value=v) for k, v in running.items()])
 
     def _make_publishers(self, count: int) -> None:
         """Publishers of swimmers 0 .. count-1 (kept when the count shrinks: a subscriber
@@ -402,11 +479,14 @@ class SwarmNode(Node):
             self._cost = spent / steps
         if self.diag_pub is None:
             return
-        level, message = ("error", run.error) if run.error else (
-            "ok", f"{run.count} swimmers{' and a wall' if run.wall else ''} coupled"
-                  f"{' (paused)' if self.paused else ''}")
+        preparing = f" (preparing a new layout of {self.preparing})" if self.preparing else ""
+        level, message = (("error", run.error) if run.error else
+                          ("error", self.layout_error + preparing) if self.layout_error else
+                          ("ok", f"{run.count} swimmers{' and a wall' if run.wall else ''} "
+                                 f"coupled{' (paused)' if self.paused else ''}{preparing}"))
         self.diag_pub.publish(diagnostic_array(sim_now, "swarm", level, message, {
             "swimmers": run.count, "wall": run.wall is not None, "paused": self.paused,
+            "preparing": self.preparing,
             "real_time_factor": self._rtf,
             "target_real_time_factor": self.get_parameter("real_time_factor").value,
             "cost_per_step_ms": self._cost * 1e3, "steps": self.steps,
@@ -420,7 +500,7 @@ class SwarmNode(Node):
                         "run's estimate (steps halved)"}))
 
     def close(self) -> None:
-        """Stop the stepping thread."""
+        """Stop the stepping thread (a layout being prepared stops at its next solve)."""
         self._closed = True
         if self._thread.is_alive():
             self._thread.join(timeout=5)
