@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -249,37 +251,52 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOLERANCE
-               ) -> list[dict[str, Any]]:
-    """All species × both chiralities, with the published and converged reference values where
-    they exist (docs/model.md §6)."""
-    rows = []
-    names = species_names()
-    for i, name in enumerate(names):
-        sp = SPECIES[name]
-        for j, chi in enumerate(Chirality):
-            case = 2 * i + j
-            gait = preset(name, chi)
-            counter = {"n": 0}
+def table_row(case: tuple[str, str], model: str = "sbt", tol: float = TOLERANCE
+              ) -> dict[str, Any]:
+    """One row of the species table: the preset ``case = (species, chirality)`` certified to
+    ``tol``, with the published and converged reference values where they exist
+    (docs/model.md §6)."""
+    name, chi_name = case
+    sp = SPECIES[name]
+    chi = Chirality.parse(chi_name)
+    result = swim(preset(name, chi), model=model, tol=tol)
+    rec = RunRecord.from_result(result, species=name).as_json()
+    sign = chi.sign
+    for source, key in (("published", "published"), ("converged", "reference")):
+        ref = getattr(sp, source) or {}
+        if f"U{sign}" in ref:
+            rec[key] = {"U_tilde": ref[f"U{sign}"], "eta": ref[f"eta{sign}"]}
+            rec[key]["dU"] = result.U_tilde / ref[f"U{sign}"] - 1
+            rec[key]["deta"] = result.eta / ref[f"eta{sign}"] - 1
+    return rec
 
-            def tick(note, case=case, label=f"{name} {chi.label}", counter=counter):
-                counter["n"] += 1
-                if progress is not None:
-                    progress.update(case + 1.0 - 0.9 ** counter["n"], label)
 
-            result = swim(gait, model=model, tol=tol, progress=tick)
-            rec = RunRecord.from_result(result, species=name).as_json()
-            sign = chi.sign
-            for source, key in (("published", "published"), ("converged", "reference")):
-                ref = getattr(sp, source) or {}
-                if f"U{sign}" in ref:
-                    rec[key] = {"U_tilde": ref[f"U{sign}"], "eta": ref[f"eta{sign}"]}
-                    rec[key]["dU"] = result.U_tilde / ref[f"U{sign}"] - 1
-                    rec[key]["deta"] = result.eta / ref[f"eta{sign}"] - 1
-            rows.append(rec)
+def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOLERANCE,
+               workers: int | None = None) -> list[dict[str, Any]]:
+    """All species × both chiralities (:func:`table_row`), in the table's order, computed on
+    a local process pool (``workers`` or every core; longest first, so that no worker idles
+    at the end; one process: in this one, where the assembly uses the cores)."""
+    from .studies.evaluate import estimated_cost
+    from .studies.runner import pool_map
+
+    cases = [(name, chi.label) for name in species_names() for chi in Chirality]
+    count = min(workers or os.cpu_count() or 1, len(cases))
+    work = partial(table_row, model=model, tol=tol)
+    if count <= 1:
+        rows = []
+        for k, case in enumerate(cases):
+            rows.append(work(case))
             if progress is not None:
-                progress.update(case + 1, f"{name} {chi.label}")
-    return rows
+                progress.update(k + 1, " ".join(case))
+        return rows
+    order = sorted(cases, key=lambda c: estimated_cost(
+        {"species": c[0], "chirality": c[1], "model": "sbt"}), reverse=True)
+    done: dict[tuple[str, str], dict[str, Any]] = {}
+    for row in pool_map(work, order, count):
+        done[(row["species"], row["chirality"])] = row
+        if progress is not None:
+            progress.update(len(done), f"{row['species']} {row['chirality']}")
+    return [done[case] for case in cases]
 
 
 def cmd_interact(args: argparse.Namespace) -> int:

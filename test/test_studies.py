@@ -16,6 +16,7 @@ from superhelix_ros.model import SuperhelixError, swim
 from superhelix_ros.studies import ResultStore, expand, parse_axis, read_rows, run_sweep
 from superhelix_ros.studies.evaluate import COLUMNS, gait_of
 from superhelix_ros.studies.figures import FIGURES, make_figures
+from superhelix_ros.studies.runner import pool_map
 
 FIXED = {"K": 0.16, "a": 0.28, "N": 3.0}
 VOLATILE = {"wall_time"}
@@ -325,3 +326,35 @@ def test_wall_and_pair_figures_show_the_fluid_coupling_beyond_the_error_estimate
     assert all(r["uncoupled_separation_over_start"] == pytest.approx(1.0, abs=1e-9)
                for r in in_phase)  # alone, two in-phase swimmers keep their gap exactly
     assert max(abs(r["separation_over_start"] - 1.0) for r in in_phase) > 1e-5
+
+
+def _square_or_fail(x: int) -> int:
+    if x < 0:
+        raise ValueError(f"negative {x}")
+    return x * x
+
+
+def test_the_local_pool_returns_every_result_and_raises_a_workers_exception():
+    assert sorted(pool_map(_square_or_fail, [3, 1, 2], workers=2)) == [1, 4, 9]
+    with pytest.raises(ValueError, match="negative -1"):
+        list(pool_map(_square_or_fail, [2, -1, 3], workers=2))
+
+
+def _case_row(case, model="sbt", tol=1e-4) -> dict:
+    return {"species": case[0], "chirality": case[1], "pid": os.getpid()}
+
+
+def test_the_species_table_comes_in_its_order_from_the_pool(monkeypatch):
+    monkeypatch.setattr(cli, "table_row", _case_row)  # the workers fork with it
+    rows = cli.table_rows("sbt", workers=2)
+    expected = [(name, chi) for name in cli.species_names() for chi in ("same", "opposite")]
+    assert [(r["species"], r["chirality"]) for r in rows] == expected
+    assert os.getpid() not in {r["pid"] for r in rows}
+
+
+def test_a_table_row_from_a_worker_is_bit_for_bit_the_one_computed_here():
+    case = ("drosophila_obscura", "opposite")
+    (pooled,) = pool_map(cli.table_row, [case], workers=1)
+    here = cli.table_row(case)
+    assert (pooled["U_tilde"], pooled["eta"], pooled["resolution"]) == (
+        here["U_tilde"], here["eta"], here["resolution"])

@@ -11,6 +11,7 @@ import signal
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from functools import partial
 from typing import Any
 
 from ..model.accuracy import TOLERANCE
@@ -19,7 +20,7 @@ from .evaluate import COLUMNS, estimated_cost, evaluate
 from .grid import point_key
 from .store import ResultStore
 
-__all__ = ["run_sweep", "SCHEDULERS"]
+__all__ = ["run_sweep", "pool_map", "SCHEDULERS"]
 
 SCHEDULERS = ("serial", "local")
 
@@ -60,32 +61,40 @@ def _stop_workers(pids) -> None:
             pass
 
 
-def _local(points: Sequence[dict], tol: float, workers: int | None
-           ) -> Iterator[dict[str, Any]]:
+def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None
+             ) -> Iterator[Any]:
+    """``fn(item)`` for every item on a local process pool (``workers`` or every core, never
+    more than the items), each result yielded as it finishes. Workers run one BLAS and one
+    solver thread, leave Ctrl-C to this process and die with it; an interruption stops them
+    (unfinished items are dropped). ``fn`` must be a module-level function (it is pickled)."""
     # fork when this process has no other threads (no main-module re-import, so scripts need
     # no __main__ guard); else a fork server, so workers inherit no threads (e.g. DDS's)
     method = "fork" if threading.active_count() == 1 else "forkserver"
     ctx = multiprocessing.get_context(method)
     pids = ctx.SimpleQueue()
-    count = min(workers or os.cpu_count() or 1, max(1, len(points)))  # no idle processes
+    count = min(workers or os.cpu_count() or 1, max(1, len(items)))  # no idle processes
     pool = ProcessPoolExecutor(max_workers=count, mp_context=ctx,
                                initializer=_worker_start, initargs=(pids,))
     try:
-        futures = {pool.submit(evaluate, p, tol): p for p in points}
+        futures = [pool.submit(fn, item) for item in items]
         for future in as_completed(futures):
-            try:
-                row = future.result()
-            except Exception as err:  # noqa: BLE001 - the pool itself broke (a worker died)
-                raise SuperhelixError(
-                    f"a worker process died ({type(err).__name__}: {err}); every finished row "
-                    "is kept: run the same command again to compute the rest") from None
-            yield row
+            yield future.result()
     except BaseException:
-        # interrupted: stop the workers now; unfinished points stay missing for the next run
+        # interrupted (or a worker died): stop the workers now
         _stop_workers(pids)
         raise
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _local(points: Sequence[dict], tol: float, workers: int | None
+           ) -> Iterator[dict[str, Any]]:
+    try:
+        yield from pool_map(partial(evaluate, tol=tol), points, workers)
+    except Exception as err:  # noqa: BLE001 - evaluate never raises: the pool itself broke
+        raise SuperhelixError(
+            f"a worker process died ({type(err).__name__}: {err}); every finished row "
+            "is kept: run the same command again to compute the rest") from None
 
 
 def _dask(points: Sequence[dict], tol: float, address: str
