@@ -1,6 +1,7 @@
 """Where several swimmers start, for ``superhelix interact`` (docs/model.md §9): side by side
 from the command line, or any layout from a YAML file. Bad input raises SuperhelixError with
-one line naming the value and what is allowed.
+one line naming the value and what is allowed; a key given twice in one mapping is bad input
+(YAML would keep the last silently), a key overriding a merged anchor (``<<: *s``) is not.
 
 A layout file::
 
@@ -210,6 +211,28 @@ def _load(where: str, entry: Any, gait: Gait) -> Load:
         raise SuperhelixError(f"{where}: {err}") from None
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a key given twice in one mapping (it would keep the
+    last silently: ``R: 5`` then ``R: 8``)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen: set = set()
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *anchor`, overridable
+                continue
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                repeated = key in seen
+                seen.add(key)
+            except TypeError:  # an unhashable key: the base class says so
+                break
+            if repeated:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {_shown(key)} given twice: allowed once per mapping",
+                    key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)
+
+
 def load_layout(path: str | Path) -> tuple[list[SwimmerStart], Wall | None]:
     """The swimmers and the wall of a layout file (module docstring)."""
     path = Path(path)
@@ -219,9 +242,13 @@ def load_layout(path: str | Path) -> tuple[list[SwimmerStart], Wall | None]:
         reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
         raise SuperhelixError(f"cannot read the layout {path}: {reason}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
     except yaml.YAMLError as err:
-        raise SuperhelixError(f"malformed layout {path}: {str(err).splitlines()[0]}") from None
+        first = str(err).splitlines()[0]
+        if isinstance(err, yaml.MarkedYAMLError) and err.problem:
+            mark = err.problem_mark
+            first = err.problem + (f" (line {mark.line + 1})" if mark is not None else "")
+        raise SuperhelixError(f"malformed layout {path}: {first}") from None
     if not isinstance(data, dict) or "swimmers" not in data:
         raise SuperhelixError(f"layout {path}: allowed a mapping with a list 'swimmers' and an "
                               "optional 'wall'")

@@ -543,6 +543,10 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
         "swimmers:\n  - species: culicoides_melleus\nwall: {point: [0, 0, 0]}\n":
             "allowed a mapping with point and normal",
         "swimmers: [\n": "malformed layout",
+        "swimmers:\n  - species: culicoides_melleus\n    R: 5.0\n    R: 8.0\n":
+            r"malformed layout .*: key 'R' given twice: allowed once per mapping \(line 4\)",
+        "swimmers:\n  - species: culicoides_melleus\nswimmers: []\n":
+            r"key 'swimmers' given twice",
         "swimmers:\n  - species: culicoides_melleus\n    position: [1.0e2, x, 0]\n":
             r"swimmers\[0\].position\[1\] = 'x' is not a number",
     }
@@ -568,3 +572,14 @@ def test_interact_command_reports_every_swimmer_and_refuses_bad_layouts(tmp_path
         assert cli.main(["interact", "--species", "culicoides_melleus", *args]) == 2
         err = capsys.readouterr().err
         assert message in err and len(err.strip().splitlines()) == 1, (args, err)
+
+
+def test_a_layout_may_override_a_merged_anchor_without_counting_as_a_repeated_key(tmp_path):
+    from superhelix_ros.layouts import load_layout
+
+    layout = tmp_path / "merged.yaml"
+    layout.write_text("swimmers:\n  - &s {species: culicoides_melleus, position: [0, 0, 0]}\n"
+                      "  - <<: *s\n    position: [200, 0, 0]\n")
+    starts, wall = load_layout(layout)
+    assert wall is None and [s.pose.x.tolist() for s in starts] == [[0, 0, 0], [200, 0, 0]]
+    assert starts[0].gait == starts[1].gait
