@@ -30,6 +30,7 @@ from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart
 from superhelix_ros.model.kinematics import Pose
 from superhelix_ros.model.swimming import PERIOD
 from superhelix_ros.model.wall import Wall
+from superhelix_ros.ros import swarm
 from superhelix_ros.ros.qos import CLOCK_QOS, CLOUD_QOS, SERVICE_QOS, STATE_QOS
 from superhelix_ros.ros.swarm import SwarmNode
 
@@ -147,6 +148,72 @@ def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph, tmp
     assert not res.successful and "count would do nothing" in res.reason
 
 
+def test_a_failed_layout_is_put_back_whole_at_once_and_the_running_one_goes_on(
+        graph, tmp_path):
+    """From a layout file, a change to side by side with contact fails: every parameter is
+    put back in one set (not key by key, which left spacing at the failed value and restarted
+    the running layout), and the ERROR stays until a change succeeds."""
+    three = tmp_path / "three.yaml"
+    three.write_text("swimmers:\n" + "".join(
+        f"  - {{species: culicoides_melleus, position: [{200 * k}, 0, 0]}}\n"
+        for k in range(3)))
+    mon = graph.spin(TopicMonitor(_topics(3), context=graph.context))
+    node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
+        Parameter("layout", value=str(three)), Parameter("real_time_factor", value=1000.0)]))
+    client = AsyncParameterClient(mon, "swarm")
+    assert client.wait_for_services(10.0)
+    running, before = node.run, {k: node.get_parameter(k).value for k in swarm.LAYOUT_KEYS}
+    assert Graph.until(lambda: node.run.t > 0, timeout=60)
+    result = graph.wait(client.set_parameters_atomically(
+        [Parameter("layout", value=""), Parameter("spacing", value=0.5)]), timeout=30).result
+    assert result.successful, result.reason
+    assert Graph.until(lambda: node.layout_error != "", timeout=60)
+    assert Graph.until(lambda: node.get_parameter("layout").value == str(three), timeout=10)
+    assert {k: node.get_parameter(k).value for k in swarm.LAYOUT_KEYS} == before
+    assert "come within" in node.layout_error
+    time.sleep(0.5)  # nothing prepared from the put-back values
+    assert node.run is running and node.run.t > 0 and node.preparing == ""
+    assert "come within" in node.layout_error
+    status = None
+    assert mon.wait_for("/diagnostics", 1, timeout=10, after=time.monotonic())
+    status = mon.latest("/diagnostics").status[0]
+    assert status.level == DiagnosticStatus.ERROR and "layout change failed" in status.message
+
+
+def test_an_outcome_overtaken_by_a_newer_request_is_dropped_not_put_back(graph):
+    node = graph.spin(SwarmNode(context=graph.context))
+    before = {k: node.get_parameter(k).value for k in swarm.LAYOUT_KEYS}
+    with node.lock:  # a failure recorded, then a newer request before the housekeeping tick
+        node._outcome = (node._generation, "swimmers 0 and 1 come within 0.1")
+        node._generation += 1
+    node._housekeeping()
+    assert node.layout_error == "" and node._outcome is None
+    assert {k: node.get_parameter(k).value for k in swarm.LAYOUT_KEYS} == before
+
+
+def test_a_layout_file_named_again_is_read_again_and_a_swap_while_paused_is_published(
+        graph, tmp_path):
+    layout = tmp_path / "edited.yaml"
+    layout.write_text("swimmers:\n  - species: culicoides_melleus\n")
+    mon = graph.spin(TopicMonitor(_topics(2), context=graph.context))
+    node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
+        Parameter("layout", value=str(layout)), Parameter("real_time_factor", value=1000.0)]))
+    client = AsyncParameterClient(mon, "swarm")
+    assert client.wait_for_services(10.0)
+    pause = mon.create_client(SetBool, "/swarm/pause", qos_profile=SERVICE_QOS)
+    assert graph.call(pause, SetBool.Request(data=True), timeout=30).success
+    assert node.run.count == 1
+    layout.write_text("swimmers:\n  - species: culicoides_melleus\n"
+                      "  - {species: culicoides_melleus, position: [300, 0, 0]}\n")
+    asked = time.monotonic()
+    (res,) = graph.wait(client.set_parameters([Parameter("layout", value=str(layout))]),
+                        timeout=30).results
+    assert res.successful, res.reason
+    assert Graph.until(lambda: node.run.count == 2, timeout=60)
+    assert mon.wait_for("/swimmer_1/pose", 1, timeout=10, after=asked)  # paused, yet published
+    assert from_time(mon.latest("/swimmer_1/pose").header.stamp) == 0.0 and node.paused
+
+
 def test_swarm_holds_a_real_time_factor_slower_than_it_can_go(graph):
     """At 1e-2 of real time a Culicoides beat (95 ms) takes 9.5 s: the run waits."""
     began = time.monotonic()
@@ -194,8 +261,6 @@ def test_a_layout_being_prepared_leaves_services_answering_and_a_newer_request_w
         graph, monkeypatch):
     """Certifying a new layout's gaits happens off the executor: the parameter call returns,
     ~/pause answers and /diagnostics says what is prepared; of two requests the newer wins."""
-    import superhelix_ros.ros.swarm as swarm
-
     release, entered = threading.Event(), threading.Event()
     real = swarm.certify_gaits
 

@@ -223,9 +223,11 @@ class SwarmNode(Node):
         self._anchor = True  # the pacing starts anew (a new run, a resume, a reset)
         self.run = _Run(values)
         #: a new layout's values accepted by _on_set, for _post_set
-        self._requested: tuple[dict[str, Any], int] | None = None
+        self._requested: tuple[dict[str, Any], int, bool] | None = None
         self._generation = 0  # of layout requests: the newest wins
-        self._outcome: _Run | str | None = None  # a prepared run, or why it failed
+        #: (generation, a prepared run or why it failed), for _housekeeping
+        self._outcome: tuple[int, _Run | str] | None = None
+        self._putting_back = False  # _housekeeping restoring the running layout's values
         self.preparing = ""  # what is being prepared, for /diagnostics
         self.layout_error = ""  # the last failed layout change, until one succeeds
         self._closed = False
@@ -260,6 +262,9 @@ class SwarmNode(Node):
         """Validate the whole new parameter set at once where that is cheap (types, ranges,
         the layout file, one species); a new layout is then prepared in the background
         (:meth:`_post_set`): its failure is reported and the parameters put back."""
+        self._requested = None
+        if self._putting_back:  # the running layout's own values: nothing to check or prepare
+            return SetParametersResult(successful=True)
         unknown = sorted({p.name for p in params} - set(SWARM_PARAMETERS) - BUILTIN)
         if unknown:
             return SetParametersResult(successful=False, reason=(
@@ -273,10 +278,13 @@ class SwarmNode(Node):
                 raise SuperhelixError(f"layout = {values['layout']!r} gives the swimmers: "
                                       f"{', '.join(moot)} would do nothing (set layout to '' "
                                       "for the side-by-side parameters)")
-            self._requested = None
-            if any(p.name in LAYOUT_KEYS for p in params):
+            given = {p.name for p in params} & LAYOUT_KEYS
+            if given:
                 starts, _ = layout_starts(values)
-                self._requested = (values, len(starts))
+                # the same values again are a no-op, except a layout file named again: it
+                # may have been edited, so it is read anew
+                again = "layout" in given and bool(values["layout"])
+                self._requested = (values, len(starts), again)
         except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError) as err:
             self.get_logger().warning(f"parameter change refused: {err}")
             return SetParametersResult(successful=False, reason=str(err))
@@ -286,12 +294,12 @@ class SwarmNode(Node):
         requested, self._requested = self._requested, None
         if requested is None:
             return
-        values, count = requested
+        values, count, again = requested
         with self.lock:
             self._generation += 1  # an older preparation stops at its next solve
             generation = self._generation
-            if {k: values[k] for k in LAYOUT_KEYS} == self.run.values:
-                self.preparing = ""  # back to the running layout (e.g. put back after a failure)
+            if not again and {k: values[k] for k in LAYOUT_KEYS} == self.run.values:
+                self.preparing = ""  # back to the running layout
                 return
             self.preparing = f"{count} swimmers"
         self.get_logger().info(f"preparing a new layout of {count} swimmers (each gait "
@@ -315,32 +323,42 @@ class SwarmNode(Node):
             outcome = str(err)
         with self.lock:
             if generation == self._generation:
-                self._outcome = outcome
+                self._outcome = (generation, outcome)
 
     def _housekeeping(self) -> None:
         """On the executor: swap in a prepared run, or report a failed one and put the
-        running layout's values back in the parameters."""
+        running layout's values back in the parameters (at once, unchecked: they are the
+        running run's). An outcome overtaken by a newer request is dropped: the newest wins."""
         with self.lock:
-            outcome, self._outcome = self._outcome, None
-            if outcome is None:
+            taken, self._outcome = self._outcome, None
+            if taken is None or taken[0] != self._generation:
                 return
+            outcome = taken[1]
             self.preparing = ""
-            if isinstance(outcome, _Run):
+            if isinstance(outcome, str):
+                self.layout_error = (f"layout change failed, keeping the running layout: "
+                                     f"{outcome}")
+                running = self.run.values
+        if isinstance(outcome, str):
+            self.get_logger().error(self.layout_error)
+            self._putting_back = True
+            try:
+                self.set_parameters_atomically(
+                    [Parameter(k, value=v) for k, v in running.items()])
+            finally:
+                self._putting_back = False
+            return
+        with self.step_lock:  # between steps: the new run's start goes out at once (paused too)
+            with self.lock:
                 self.run = outcome
                 self.layout_error = ""
                 self._make_publishers(outcome.count)
                 self._window = (time.monotonic(), 0.0, 0)
-            else:
-                self.layout_error = (f"layout change failed, keeping the running layout: "
-                                     f"{outcome}")
-                running = self.run.values
-        if isinstance(outcome, _Run):
-            self._publish_wall()
-            self.get_logger().info(f"new layout: {outcome.count} swimmers, "
-                                   f"{'a wall' if outcome.wall is not None else 'no wall'}")
-            return
-        self.get_logger().error(self.layout_error)
-        self.set_parameters([Parameter(k, value=v) for k, v in running.items()])
+                self._anchor = True
+            self._publish(outcome)
+        self._publish_wall()
+        self.get_logger().info(f"new layout: {outcome.count} swimmers, "
+                               f"{'a wall' if outcome.wall is not None else 'no wall'}")
 
     def _make_publishers(self, count: int) -> None:
         """Publishers of swimmers 0 .. count-1 (kept when the count shrinks: a subscriber
