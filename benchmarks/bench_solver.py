@@ -11,7 +11,8 @@ nothing asserted).
 2. What each step of the solver gained, per time sample of Tenebrio (opposite) at its
    certified modes with its two truncations: equal panels → Chebyshev panels, three LUs → one
    block factorisation, the assembly on one thread → on the cores side by side.
-3. ``superhelix table`` (16 certified cases) in this process: total time and largest estimate.
+3. ``superhelix table`` (16 certified cases, on the local process pool as the command runs
+   them): total time and largest estimate.
 
 Targets of issue 11 (2 cores): simulate ≥ 4× faster than the reference at the same accuracy,
 table ≤ 5 s.
@@ -55,7 +56,7 @@ def whole_processes(repeat: int) -> None:
                                    "--species", name, "--chirality", chi, "--json"], repeat)
         modes = ours["resolution"]["modes"]
         ref_t, ref = timed_json([sys.executable, os.path.join(HERE, "dense_reference.py"),
-                                 name, chi, str(modes)], max(1, repeat // 2))
+                                 name, chi, str(modes)], repeat)
         diff = max(abs(ours["U_tilde"] / ref["U_tilde"] - 1), abs(ours["eta"] / ref["eta"] - 1))
         print(f"{name + ' ' + chi:28s} {modes:5d} {ours_t:8.2f}s {ours['error_estimate']:9.1e} "
               f"{ref_t:8.2f}s {ref_t / ours_t:5.1f}x {diff:10.1e}", flush=True)

@@ -14,6 +14,7 @@ import os
 import sys
 import time
 from collections.abc import Sequence
+from concurrent.futures import BrokenExecutor
 from functools import partial
 from typing import Any
 
@@ -280,9 +281,8 @@ def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOL
     from .studies.runner import pool_map
 
     cases = [(name, chi.label) for name in species_names() for chi in Chirality]
-    count = min(workers or os.cpu_count() or 1, len(cases))
     work = partial(table_row, model=model, tol=tol)
-    if count <= 1:
+    if (workers or os.cpu_count() or 1) <= 1:
         rows = []
         for k, case in enumerate(cases):
             rows.append(work(case))
@@ -290,12 +290,16 @@ def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOL
                 progress.update(k + 1, " ".join(case))
         return rows
     order = sorted(cases, key=lambda c: estimated_cost(
-        {"species": c[0], "chirality": c[1], "model": "sbt"}), reverse=True)
+        {"species": c[0], "chirality": c[1], "model": model}), reverse=True)
     done: dict[tuple[str, str], dict[str, Any]] = {}
-    for row in pool_map(work, order, count):
-        done[(row["species"], row["chirality"])] = row
-        if progress is not None:
-            progress.update(len(done), f"{row['species']} {row['chirality']}")
+    try:
+        for row in pool_map(work, order, workers):
+            done[(row["species"], row["chirality"])] = row
+            if progress is not None:
+                progress.update(len(done), f"{row['species']} {row['chirality']}")
+    except BrokenExecutor as err:
+        raise SuperhelixError(f"a worker process died ({type(err).__name__}: {err}); "
+                              "run the same command again") from None
     return [done[case] for case in cases]
 
 

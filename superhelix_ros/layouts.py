@@ -213,24 +213,28 @@ def _load(where: str, entry: Any, gait: Gait) -> Load:
 
 class _UniqueKeyLoader(yaml.SafeLoader):
     """PyYAML's safe loader, refusing a key given twice in one mapping (it would keep the
-    last silently: ``R: 5`` then ``R: 8``)."""
+    last silently: ``R: 5`` then ``R: 8``). Each mapping's own keys are checked once, before
+    merged keys (``<<: *anchor``, which its own keys may override) are flattened into it."""
 
-    def construct_mapping(self, node, deep=False):
-        seen: set = set()
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *anchor`, overridable
-                continue
-            key = self.construct_object(key_node, deep=deep)
-            try:
-                repeated = key in seen
-                seen.add(key)
-            except TypeError:  # an unhashable key: the base class says so
-                break
-            if repeated:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"key {_shown(key)} given twice: allowed once per mapping",
-                    key_node.start_mark)
-        return super().construct_mapping(node, deep=deep)
+    def flatten_mapping(self, node):
+        checked = self.__dict__.setdefault("_checked", set())
+        if id(node) not in checked:
+            checked.add(id(node))
+            seen: set = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node)
+                try:
+                    repeated = key in seen
+                    seen.add(key)
+                except TypeError:  # an unhashable key: construct_mapping says so
+                    break
+                if repeated:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"key {_shown(key)} given twice: allowed once per mapping",
+                        key_node.start_mark)
+        super().flatten_mapping(node)
 
 
 def load_layout(path: str | Path) -> tuple[list[SwimmerStart], Wall | None]:

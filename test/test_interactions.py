@@ -583,3 +583,8 @@ def test_a_layout_may_override_a_merged_anchor_without_counting_as_a_repeated_ke
     starts, wall = load_layout(layout)
     assert wall is None and [s.pose.x.tolist() for s in starts] == [[0, 0, 0], [200, 0, 0]]
     assert starts[0].gait == starts[1].gait
+    # an anchor that merges and overrides itself, used twice (its node is flattened once)
+    layout.write_text("swimmers:\n  - {<<: &s {<<: {species: culicoides_melleus},"
+                      " position: [0, 0, 0]}, position: [300, 0, 0]}\n  - *s\n")
+    starts, _ = load_layout(layout)
+    assert [s.pose.x.tolist() for s in starts] == [[300, 0, 0], [0, 0, 0]]

@@ -71,17 +71,16 @@ def stamp(msg) -> float:
 
 def test_every_topic_arrives_with_its_type_frames_qos_and_rate(graph):
     """Each topic's rate is read from its stamps (simulated time at a real-time factor of 1),
-    not from arrival times: a busy machine delays messages and skips ticks, but every stamp is
-    a tick's own and every skipped pose tick is a counted overrun."""
+    not from arrival times: a busy machine delays messages, skips ticks (counted overruns;
+    test_falling_behind_counts_overruns…) and may drop samples at a starved subscriber, but
+    every stamp is a tick's own and the typical spacing is the topic's period."""
     swimmer, mon = start(graph, publish_clock=True)
     time.sleep(1.0)
     t0 = time.monotonic()
-    before = swimmer.runtime.clock.overruns
     time.sleep(3.0)
     rates = {"/swimmer/pose": 200, "/swimmer/twist": 200, "/swimmer/odom": 200, "/clock": 200,
              "/swimmer/flagellum": 30, "/swimmer/marker": 30, "/swimmer/path": 10}
     window = {topic: mon.received[topic].since(t0) for topic in rates}
-    overruns = swimmer.runtime.clock.overruns - before
     for topic, rate in rates.items():
         stamps = np.array([from_time(m.clock) if topic == "/clock" else stamp(m)
                            for m in window[topic]])
@@ -89,8 +88,6 @@ def test_every_topic_arrives_with_its_type_frames_qos_and_rate(graph):
         ticks = stamps * 200.0
         assert np.allclose(ticks, np.round(ticks), atol=1e-6), topic  # on the 200 Hz tick grid
         assert np.median(np.diff(stamps)) == pytest.approx(1.0 / rate, rel=0.15), topic
-        if rate == 200 and topic != "/clock":  # reliable: a missing tick is an overrun
-            assert int(np.sum(np.round(np.diff(ticks)) - 1)) <= overruns, topic
     assert any(t >= t0 for t in mon.received["/diagnostics"].arrivals)
     for topic, (kind, _) in TOPICS.items():
         assert isinstance(mon.latest(topic), kind), topic

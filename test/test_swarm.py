@@ -285,6 +285,10 @@ def test_a_layout_being_prepared_leaves_services_answering_and_a_newer_request_w
     assert mon.wait_for("/diagnostics", 1, timeout=10, after=time.monotonic())
     status = mon.latest("/diagnostics").status[0]
     assert "(preparing a new layout of 3 swimmers)" in status.message
+    pending = node._generation
+    (res,) = graph.wait(client.set_parameters([Parameter("count", value=3)]),
+                        timeout=30).results
+    assert res.successful and node._generation == pending  # the same request: not restarted
     (res,) = graph.wait(client.set_parameters([Parameter("count", value=4)]),
                         timeout=30).results
     assert res.successful and node.run is running

@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -23,11 +24,37 @@ def two_threads():
 
 def test_threaded_assembly_is_bit_for_bit_the_serial_one(two_threads):
     solver = make_solver(preset("tenebrio_molitor", "opposite"), resolution=Resolution(300, 40))
+    d = solver.disc
+    assert np.array_equal(d.panel, np.arange(d.size) // d.order)  # what the assembly assumes
+    assert workers._blas_single_threaded()  # so the pool really is used below
     snap = solver.snapshot(0.7)
     threaded, _ = solver.galerkin_matrix(snap)
     workers.set_solver_threads(1)
     serial, _ = solver.galerkin_matrix(snap)
     assert np.array_equal(threaded, serial)
+
+
+def test_callers_share_the_pool_while_its_size_changes(two_threads):
+    errors, done = [], threading.Event()
+
+    def call(k):
+        while not done.is_set():
+            try:
+                assert workers.map_in_threads(lambda j: j, range(2 + k)) == list(range(2 + k))
+            except Exception as err:  # noqa: BLE001 - collected for the assertion
+                errors.append(err)
+                return
+
+    callers = [threading.Thread(target=call, args=(k,)) for k in range(4)]
+    for t in callers:
+        t.start()
+    for size in [2, 3, 4] * 100:  # each change makes a new pool and shuts the old one down
+        workers.set_solver_threads(size)
+        time.sleep(1e-4)
+    done.set()
+    for t in callers:
+        t.join(30)
+    assert errors == []  # a pool shut down between being taken and given work raised
 
 
 def test_map_in_threads_keeps_the_order_and_runs_on_the_pool(two_threads):

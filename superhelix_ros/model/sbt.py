@@ -62,14 +62,14 @@ class SbtSolver(FilamentSolver):
         Z = (self.c0 - 2.0 - self._Ln)[None, :] * P
         local_delta = (self.c0 + 2.0 - self._Ln)[None, :]
         p = d.order
-        rows_per = max(p, _BLOCK_ELEMENTS // (7 * q) // p * p)  # whole panels per block
+        rows_per = max(1, _BLOCK_ELEMENTS // (7 * q))
         X, s = snap.X, snap.s
 
         def fill(lo: int) -> None:
             hi = min(q, lo + rows_per)
             rows, b = slice(lo, hi), hi - lo
-            # the rows' own-panel entries (the block holds whole panels: node i is in panel
-            # i // p), integrated on the split rules instead
+            # the rows' own-panel entries (node i is in panel i // p: Discretisation.build),
+            # integrated on the split rules instead
             first = (lo + np.arange(b)) // p * p
             own = (np.repeat(np.arange(b), p), (first[:, None] + np.arange(p)).ravel())
             comp = [X[None, :, a] - X[rows, a, None] for a in range(3)]

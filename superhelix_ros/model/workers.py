@@ -16,7 +16,7 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Callable, Iterable
-from concurrent.futures import ThreadPoolExecutor, wait
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from typing import TypeVar
 
 __all__ = ["MAX_THREADS", "solver_threads", "set_solver_threads", "map_in_threads"]
@@ -56,26 +56,31 @@ def set_solver_threads(count: int | None) -> None:
 
 
 def _reset_after_fork() -> None:
-    global _pool, _pool_size
-    _pool, _pool_size = None, 0
+    global _pool, _pool_size, _pool_lock
+    # a forked child has none of the parent's threads, and a lock another thread held at the
+    # fork would stay held
+    _pool, _pool_size, _pool_lock = None, 0, threading.Lock()
 
 
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
 _pool_lock = threading.Lock()
-os.register_at_fork(after_in_child=_reset_after_fork)  # a forked child has no threads
+os.register_at_fork(after_in_child=_reset_after_fork)
 
 
-def _executor(count: int) -> ThreadPoolExecutor:
+def _submit(fn: Callable[[T], R], items: list[T], size: int) -> list[Future]:
+    """Submit every item to the shared pool of ``size`` threads (made anew when the size
+    changed; the old pool still runs what it was given), under the lock: a pool is never
+    shut down between being taken and being given work."""
     global _pool, _pool_size
     with _pool_lock:
-        if _pool is None or _pool_size < count:
+        if _pool is None or _pool_size != size:
             if _pool is not None:
                 _pool.shutdown(wait=False)
-            _pool = ThreadPoolExecutor(max_workers=count, thread_name_prefix="solver",
+            _pool = ThreadPoolExecutor(max_workers=size, thread_name_prefix="solver",
                                        initializer=_mark_worker)
-            _pool_size = count
-        return _pool
+            _pool_size = size
+        return [_pool.submit(fn, item) for item in items]
 
 
 _local = threading.local()
@@ -83,9 +88,11 @@ _blas = None
 
 
 def _blas_single_threaded() -> bool:
-    """Whether every loaded BLAS runs one thread per call. Concurrent calls into an OpenBLAS
-    that runs its own threads corrupt its memory (seen here: ``malloc(): invalid size``), so the
-    pool is used only under the one-thread policy of :mod:`superhelix_ros.blas`."""
+    """Whether every BLAS loaded at the first call (numpy's, which the pool threads use, and
+    scipy's: the solver imports both) runs one thread per call. Concurrent calls into an
+    OpenBLAS that runs its own threads corrupt its memory (seen here: ``malloc(): invalid
+    size``), so the pool is used only under the one-thread policy of
+    :mod:`superhelix_ros.blas`."""
     global _blas
     try:
         if _blas is None:
@@ -102,16 +109,15 @@ def _mark_worker() -> None:
 
 
 def map_in_threads(fn: Callable[[T], R], items: Iterable[T], serial: bool = False) -> list[R]:
-    """``[fn(item) for item in items]`` computed on :func:`solver_threads` threads of one
-    shared pool (in this thread when ``serial``, for one item, or with one thread). The first
-    exception is raised after every item has finished."""
+    """``[fn(item) for item in items]`` computed on the shared pool of :func:`solver_threads`
+    threads (several callers share it), or in this thread when ``serial``, for one item, with
+    one thread, from a pool thread, or while BLAS runs threads of its own. On the pool the
+    first exception is raised after every item has finished; in this thread, at once."""
     items = list(items)
     nested = getattr(_local, "worker", False)  # a pool thread waiting on the pool could deadlock
-    count = 1 if serial or nested else min(solver_threads(), len(items))
-    if count > 1 and not _blas_single_threaded():
-        count = 1
-    if count <= 1:
+    size = solver_threads()
+    if serial or nested or size <= 1 or len(items) <= 1 or not _blas_single_threaded():
         return [fn(item) for item in items]
-    futures = [_executor(count).submit(fn, item) for item in items]
+    futures = _submit(fn, items, size)
     wait(futures)
     return [future.result() for future in futures]

@@ -222,9 +222,8 @@ class SwarmNode(Node):
         self.paused = False
         self._anchor = True  # the pacing starts anew (a new run, a resume, a reset)
         self.run = _Run(values)
-        #: a new layout's values accepted by _on_set, for _post_set
-        self._requested: tuple[dict[str, Any], int, bool] | None = None
         self._generation = 0  # of layout requests: the newest wins
+        self._pending: dict[str, Any] | None = None  # the layout values being prepared
         #: (generation, a prepared run or why it failed), for _housekeeping
         self._outcome: tuple[int, _Run | str] | None = None
         self._putting_back = False  # _housekeeping restoring the running layout's values
@@ -262,7 +261,6 @@ class SwarmNode(Node):
         """Validate the whole new parameter set at once where that is cheap (types, ranges,
         the layout file, one species); a new layout is then prepared in the background
         (:meth:`_post_set`): its failure is reported and the parameters put back."""
-        self._requested = None
         if self._putting_back:  # the running layout's own values: nothing to check or prepare
             return SetParametersResult(successful=True)
         unknown = sorted({p.name for p in params} - set(SWARM_PARAMETERS) - BUILTIN)
@@ -278,38 +276,46 @@ class SwarmNode(Node):
                 raise SuperhelixError(f"layout = {values['layout']!r} gives the swimmers: "
                                       f"{', '.join(moot)} would do nothing (set layout to '' "
                                       "for the side-by-side parameters)")
-            given = {p.name for p in params} & LAYOUT_KEYS
-            if given:
-                starts, _ = layout_starts(values)
-                # the same values again are a no-op, except a layout file named again: it
-                # may have been edited, so it is read anew
-                again = "layout" in given and bool(values["layout"])
-                self._requested = (values, len(starts), again)
+            if {p.name for p in params} & LAYOUT_KEYS:
+                layout_starts(values)
         except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError) as err:
             self.get_logger().warning(f"parameter change refused: {err}")
             return SetParametersResult(successful=False, reason=str(err))
         return SetParametersResult(successful=True)
 
     def _post_set(self, params: list[Parameter]) -> None:
-        requested, self._requested = self._requested, None
-        if requested is None:
+        """After an accepted change of the layout's parameters: prepare the new layout in the
+        background, unless it is the running or the pending one (a layout file named again
+        is read again: it may have been edited)."""
+        given = {p.name for p in params} & LAYOUT_KEYS
+        if self._putting_back or not given:
             return
-        values, count, again = requested
+        values = self._values()
+        wanted = {k: values[k] for k in LAYOUT_KEYS}
+        again = "layout" in given and bool(values["layout"])
+        try:
+            count = len(layout_starts(values)[0])
+        except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError) as err:
+            count = 0  # changed since _on_set read it: the preparation reports it
+            self.get_logger().warning(f"the new layout: {err}")
         with self.lock:
+            if not again and wanted == (self._pending or self.run.values):
+                return  # nothing new: the run (or the preparation under way) stays
             self._generation += 1  # an older preparation stops at its next solve
             generation = self._generation
-            if not again and {k: values[k] for k in LAYOUT_KEYS} == self.run.values:
-                self.preparing = ""  # back to the running layout
+            if not again and wanted == self.run.values:
+                self._pending, self.preparing = None, ""  # back to the running layout
                 return
-            self.preparing = f"{count} swimmers"
+            self._pending, self.preparing = wanted, f"{count} swimmers"
         self.get_logger().info(f"preparing a new layout of {count} swimmers (each gait "
                                "certified alone first); the running layout goes on meanwhile")
-        threading.Thread(target=self._prepare, args=(values, generation),
+        threading.Thread(target=self._prepare_layout, args=(values, generation),
                          name="swarm-layout", daemon=True).start()
 
-    def _prepare(self, values: dict[str, Any], generation: int) -> None:
+    def _prepare_layout(self, values: dict[str, Any], generation: int) -> None:
         """Make the run of ``values`` (worker thread); hand it, or its failure, to
-        :meth:`_housekeeping` unless a newer request came meanwhile."""
+        :meth:`_housekeeping` unless a newer request came meanwhile. Any failure is an
+        outcome: nothing escapes and leaves ``preparing`` set."""
         def still_wanted(_note: str) -> None:
             if generation != self._generation or self._closed:
                 raise _Superseded
@@ -318,9 +324,10 @@ class SwarmNode(Node):
             outcome: _Run | str = _Run(values, progress=still_wanted)
         except _Superseded:
             return
-        except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError,
-                MemoryError) as err:
+        except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError) as err:
             outcome = str(err)
+        except Exception as err:  # noqa: BLE001 - the thread's boundary: reported, not lost
+            outcome = f"{type(err).__name__}: {err}"
         with self.lock:
             if generation == self._generation:
                 self._outcome = (generation, outcome)
@@ -334,7 +341,7 @@ class SwarmNode(Node):
             if taken is None or taken[0] != self._generation:
                 return
             outcome = taken[1]
-            self.preparing = ""
+            self._pending, self.preparing = None, ""
             if isinstance(outcome, str):
                 self.layout_error = (f"layout change failed, keeping the running layout: "
                                      f"{outcome}")
@@ -343,10 +350,13 @@ class SwarmNode(Node):
             self.get_logger().error(self.layout_error)
             self._putting_back = True
             try:
-                self.set_parameters_atomically(
+                result = self.set_parameters_atomically(
                     [Parameter(k, value=v) for k, v in running.items()])
             finally:
                 self._putting_back = False
+            if not result.successful:
+                self.get_logger().error(f"the running layout's parameters could not be put "
+                                        f"back: {result.reason}")
             return
         with self.step_lock:  # between steps: the new run's start goes out at once (paused too)
             with self.lock:
@@ -542,7 +552,7 @@ def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> 
 
     opts, argv = parse_args(_parser(), argv)
     use_one_blas_thread()
-    set_solver_threads(1)  # phases being prepared leave the other core to the stepping loop
+    set_solver_threads(1)  # a layout being prepared leaves the other core to the stepping loop
     return run("swarm_node", argv, SwarmNode, opts.duration, stop=stop)
 
 

@@ -10,7 +10,7 @@ import os
 import signal
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import BrokenExecutor, ProcessPoolExecutor, as_completed
 from functools import partial
 from typing import Any
 
@@ -91,7 +91,7 @@ def _local(points: Sequence[dict], tol: float, workers: int | None
            ) -> Iterator[dict[str, Any]]:
     try:
         yield from pool_map(partial(evaluate, tol=tol), points, workers)
-    except Exception as err:  # noqa: BLE001 - evaluate never raises: the pool itself broke
+    except BrokenExecutor as err:  # evaluate never raises: the pool itself broke
         raise SuperhelixError(
             f"a worker process died ({type(err).__name__}: {err}); every finished row "
             "is kept: run the same command again to compute the rest") from None

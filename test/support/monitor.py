@@ -25,8 +25,11 @@ class Received:
     arrivals: list[float] = field(default_factory=list)
 
     def since(self, start: float) -> list[Any]:
-        """Messages that arrived at or after ``start``."""
-        return [m for m, t in zip(self.messages, self.arrivals, strict=True) if t >= start]
+        """Messages that arrived at or after ``start`` (a consistent prefix: the recorder
+        may be appending to both lists meanwhile)."""
+        n = min(len(self.messages), len(self.arrivals))
+        return [m for m, t in zip(self.messages[:n], self.arrivals[:n], strict=True)
+                if t >= start]
 
     def rate(self, start: float, end: float) -> float:
         """Arrivals per second in [start, end)."""
