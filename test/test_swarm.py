@@ -214,6 +214,19 @@ def test_a_layout_file_named_again_is_read_again_and_a_swap_while_paused_is_publ
     assert from_time(mon.latest("/swimmer_1/pose").header.stamp) == 0.0 and node.paused
 
 
+def test_a_prepared_run_has_every_phase_of_its_first_period_before_it_steps(graph):
+    """The phase responses are built with the run (in the background for a layout change),
+    so that its first period does not stall the stepping loop for seconds."""
+    node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
+        Parameter("real_time_factor", value=1000.0)]))
+    motion = node.run.motion
+    built = len(motion._cache)
+    # one gait and phase: two Gauss points a step, and t = 0 (the start's contact check)
+    assert built == 2 * motion.steps_per_period + 1
+    assert Graph.until(lambda: node.run.t > 1.5 * PERIOD, timeout=120)
+    assert len(motion._cache) == built  # a period and a half stepped: nothing new to build
+
+
 def test_swarm_holds_a_real_time_factor_slower_than_it_can_go(graph):
     """At 1e-2 of real time a Culicoides beat (95 ms) takes 9.5 s: the run waits."""
     began = time.monotonic()

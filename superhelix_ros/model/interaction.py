@@ -219,13 +219,19 @@ class CoupledMotion:
         response = self._response(self._solvers[i], t + start.phase)
         return body_twist(response.alone, kc, t + start.phase)
 
+    def _snapshot(self, solver, phase: float):
+        """The c = 0 shape at ``phase``: the cached phase response's, else the geometry alone
+        (a shape needs no solve: building a response for it cost an assembly and an LU)."""
+        found = self._cache.get((id(solver), round(phase % PERIOD, 9)))
+        return found.snap if found is not None else solver.snapshot(phase % PERIOD)
+
     def shapes(self, t: float, poses: Sequence[Pose]) -> list[np.ndarray]:
         """Every swimmer's centreline on its nodes at model time t, lab positions (Q_i, 3),
         in the poses ``poses`` (the body-frame shape is the c = 0 shape turned by R_z(-Kct))."""
         out = []
         for i, pose in enumerate(poses):
             phase = t + self.starts[i].phase
-            X = self._response(self._solvers[i], phase).snap.X
+            X = self._snapshot(self._solvers[i], phase).X
             if self._kc[i]:
                 X = X @ rotation_z(-self._kc[i] * phase).T
             out.append(pose.x + X @ pose.rotation.T)
@@ -233,7 +239,7 @@ class CoupledMotion:
 
     def arc_length(self, i: int, t: float) -> np.ndarray:
         """Swimmer i's arc length at its nodes at model time t."""
-        return self._response(self._solvers[i], t + self.starts[i].phase).snap.s
+        return self._snapshot(self._solvers[i], t + self.starts[i].phase).s
 
     def coupled(self, t: float, poses: Sequence[Pose], far_field: bool | None = None
                 ) -> list[np.ndarray]:
@@ -308,6 +314,24 @@ class CoupledMotion:
         return max(float(np.linalg.norm(a[:3] - b[:3])
                          + 0.5 * solver.length0 * np.linalg.norm(a[3:] - b[3:]))
                    for a, b, solver in zip(fast, full, self._solvers, strict=True))
+
+    def prepare_period(self, progress: Callable[[str], None] | None = None) -> int:
+        """Build now every phase response that a period of steps from t = 0 uses (at the
+        Gauss points in 'step' coupling, at the RK4 stage times 0, ½, 1 in 'stage'; the same
+        phases recur every period), so that the first period steps as fast as the next ones.
+        ``progress`` is called after each new one (it may raise to stop). Returns how many
+        were built. SuperhelixError when they would exceed the cache's memory bound."""
+        dt = PERIOD / self.steps_per_period
+        offsets = GAUSS if self.coupling == "step" else (0.0, 0.5, 1.0)
+        before = len(self._cache)
+        for k in range(self.steps_per_period):
+            for g in offsets:
+                for start, solver in zip(self.starts, self._solvers, strict=True):
+                    known = len(self._cache)
+                    self._response(solver, (k + g) * dt + start.phase)
+                    if progress is not None and len(self._cache) > known:
+                        progress(f"phase response {len(self._cache) - before}")
+        return len(self._cache) - before
 
     def restart(self) -> None:
         """Forget the coupling correction of the last step (before stepping from a new start:

@@ -137,6 +137,7 @@ class _Run:
         self.body_length = solvers[first].length0
         self.reset()
         self.motion.coupled(0.0, self.poses)  # the start is checked for contact now
+        self.motion.prepare_period(progress)  # the first period then steps at full speed
         #: what the far rules change, measured at the first solve that used them
         self.far_error: float | None = None
 
