@@ -137,9 +137,11 @@ class _Run:
         self.body_length = solvers[first].length0
         self.reset()
         self.motion.coupled(0.0, self.poses)  # the start is checked for contact now
-        self.motion.prepare_period(progress)  # the first period then steps at full speed
-        #: what the far rules change, measured at the first solve that used them
+        #: what the far rules change, measured at the first solve that used them (the start's
+        #: here, with the run: two solves on the full rule, seconds for many large swimmers)
         self.far_error: float | None = None
+        self._measure_far_error()
+        self.motion.prepare_period(progress)  # the first period then steps at full speed
 
     @property
     def count(self) -> int:
@@ -159,6 +161,9 @@ class _Run:
         self.poses = self.motion.step(self.t, self.poses, self.dt)
         self.t += self.dt
         self.twists = self.motion.last_twists
+        self._measure_far_error()
+
+    def _measure_far_error(self) -> None:
         if self.far_error is None and self.motion.far_seen:  # once: a solve on the full rule
             self.far_error = self.motion.far_field_error(*self.motion.far_seen[0])
 
@@ -523,7 +528,7 @@ class SwarmNode(Node):
             "closest_gap_model": run.motion.closest, "body_length_model": run.body_length,
             "far_field_velocity_error_model": ("no far rule used yet" if run.far_error is None
                                                else run.far_error),
-            "accuracy": "far-field rules checked once, at the first step that used them "
+            "accuracy": "far-field rules checked once, at the first solve that used them "
                         "(far_field_velocity_error_model); "
                         "per-step error not estimated live: superhelix interact gives the "
                         "run's estimate (steps halved)"}))
