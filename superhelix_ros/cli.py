@@ -14,7 +14,6 @@ import os
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import BrokenExecutor
 from functools import partial
 from typing import Any
 
@@ -292,14 +291,10 @@ def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOL
     order = sorted(cases, key=lambda c: estimated_cost(
         {"species": c[0], "chirality": c[1], "model": model}), reverse=True)
     done: dict[tuple[str, str], dict[str, Any]] = {}
-    try:
-        for row in pool_map(work, order, workers):
-            done[(row["species"], row["chirality"])] = row
-            if progress is not None:
-                progress.update(len(done), f"{row['species']} {row['chirality']}")
-    except BrokenExecutor as err:
-        raise SuperhelixError(f"a worker process died ({type(err).__name__}: {err}); "
-                              "run the same command again") from None
+    for row in pool_map(work, order, workers):
+        done[(row["species"], row["chirality"])] = row
+        if progress is not None:
+            progress.update(len(done), f"{row['species']} {row['chirality']}")
     return [done[case] for case in cases]
 
 

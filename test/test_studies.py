@@ -340,12 +340,22 @@ def test_the_local_pool_returns_every_result_and_raises_a_workers_exception():
         list(pool_map(_square_or_fail, [2, -1, 3], workers=2))
 
 
+def _die(_x: int) -> None:
+    os._exit(1)
+
+
+def test_a_worker_that_dies_is_one_error_saying_what_to_do():
+    with pytest.raises(SuperhelixError, match=r"a worker process died \(BrokenProcessPool: .*"
+                       r"\); run it again$"):
+        list(pool_map(_die, [1, 2], workers=2, after_crash="run it again"))
+
+
 def _case_row(case, model="sbt", tol=1e-4) -> dict:
     return {"species": case[0], "chirality": case[1], "pid": os.getpid()}
 
 
 def test_the_species_table_comes_in_its_order_from_the_pool(monkeypatch):
-    monkeypatch.setattr(cli, "table_row", _case_row)  # the workers fork with it
+    monkeypatch.setattr(cli, "table_row", _case_row)  # pickled by name: workers find it
     rows = cli.table_rows("sbt", workers=2)
     expected = [(name, chi) for name in cli.species_names() for chi in ("same", "opposite")]
     assert [(r["species"], r["chirality"]) for r in rows] == expected

@@ -198,7 +198,7 @@ class CoupledMotion:
     def _response(self, solver, phase: float) -> PhaseResponse:
         """The phase response at ``phase`` (cached: the same phase of every period, to 1e-9,
         is one entry)."""
-        key = (id(solver), round(phase % PERIOD, 9))
+        key = _phase_key(solver, phase)
         found = self._cache.get(key)
         if found is None:
             found = PhaseResponse(solver, phase % PERIOD)
@@ -222,7 +222,7 @@ class CoupledMotion:
     def _snapshot(self, solver, phase: float):
         """The c = 0 shape at ``phase``: the cached phase response's, else the geometry alone
         (a shape needs no solve: building a response for it cost an assembly and an LU)."""
-        found = self._cache.get((id(solver), round(phase % PERIOD, 9)))
+        found = self._cache.get(_phase_key(solver, phase))
         return found.snap if found is not None else solver.snapshot(phase % PERIOD)
 
     def shapes(self, t: float, poses: Sequence[Pose]) -> list[np.ndarray]:
@@ -457,6 +457,11 @@ def certify_gaits(starts: Sequence[SwimmerStart], tol: float = TOLERANCE,
         if start.gait not in results:
             results[start.gait] = swim(start.gait, tol=tol, progress=progress)
     return results
+
+
+def _phase_key(solver: FilamentSolver, phase: float) -> tuple[int, float]:
+    """The phase cache's key: the same phase of every period, to 1e-9, is one entry."""
+    return id(solver), round(phase % PERIOD, 9)
 
 
 def _response_bytes(response: PhaseResponse) -> int:

@@ -61,12 +61,14 @@ def _stop_workers(pids) -> None:
             pass
 
 
-def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None
-             ) -> Iterator[Any]:
+def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None = None,
+             after_crash: str = "run the same command again") -> Iterator[Any]:
     """``fn(item)`` for every item on a local process pool (``workers`` or every core, never
     more than the items), each result yielded as it finishes. Workers run one BLAS and one
     solver thread, leave Ctrl-C to this process and die with it; an interruption stops them
-    (unfinished items are dropped). ``fn`` must be a module-level function (it is pickled)."""
+    (unfinished items are dropped). A worker that dies is a SuperhelixError ending with
+    ``after_crash`` (what the user can do). ``fn`` must be a module-level function (it is
+    pickled)."""
     # fork when this process has no other threads (no main-module re-import, so scripts need
     # no __main__ guard); else a fork server, so workers inherit no threads (e.g. DDS's)
     method = "fork" if threading.active_count() == 1 else "forkserver"
@@ -78,7 +80,12 @@ def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None
     try:
         futures = [pool.submit(fn, item) for item in items]
         for future in as_completed(futures):
-            yield future.result()
+            try:
+                result = future.result()
+            except BrokenExecutor as err:
+                raise SuperhelixError(f"a worker process died ({type(err).__name__}: {err}); "
+                                      f"{after_crash}") from None
+            yield result
     except BaseException:
         # interrupted (or a worker died): stop the workers now
         _stop_workers(pids)
@@ -89,12 +96,9 @@ def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None
 
 def _local(points: Sequence[dict], tol: float, workers: int | None
            ) -> Iterator[dict[str, Any]]:
-    try:
-        yield from pool_map(partial(evaluate, tol=tol), points, workers)
-    except BrokenExecutor as err:  # evaluate never raises: the pool itself broke
-        raise SuperhelixError(
-            f"a worker process died ({type(err).__name__}: {err}); every finished row "
-            "is kept: run the same command again to compute the rest") from None
+    yield from pool_map(partial(evaluate, tol=tol), points, workers,
+                        "every finished row is kept: run the same command again to compute "
+                        "the rest")
 
 
 def _dask(points: Sequence[dict], tol: float, address: str
