@@ -117,3 +117,49 @@ def test_a_refinement_beyond_the_bounds_is_reported_not_raised(culicoides_same, 
     acc = swim(culicoides_same).accuracy
     assert not acc.converged and "out of bounds" in acc.reason
     assert "modes <= 1500" in acc.reason and acc.modes > acc.tolerance
+
+
+def test_a_level_refined_in_modes_is_judged_on_fewer_samples_without_changing_the_result(
+        culicoides_same, monkeypatch):
+    from superhelix_ros.model import certify
+
+    notes: list[str] = []
+    quick = swim(culicoides_same, progress=notes.append)
+    history = quick.accuracy.history
+    first = history[0]
+    samples = first["resolution"]["time_samples"]
+    assert first["modes"] > TOLERANCE and first["estimated_on"] < samples
+    # the samples of a rejected level that were not needed were never solved
+    solved = sum(n.startswith(f"modes {first['resolution']['modes']} panels "
+                              f"{first['resolution']['panels']}:") for n in notes)
+    assert solved == first["estimated_on"]
+    last = history[-1]
+    assert last["estimated_on"] == quick.resolution.time_samples
+    monkeypatch.setattr(certify, "REJECT_FIRST", math.inf)
+    monkeypatch.setattr(certify, "REJECT_HALF", math.inf)
+    full = swim(culicoides_same)
+    assert all(h["estimated_on"] == h["resolution"]["time_samples"]
+               for h in full.accuracy.history)
+    assert full.resolution == quick.resolution
+    assert (full.U_tilde, full.eta) == (quick.U_tilde, quick.eta)
+    assert full.accuracy.components() == quick.accuracy.components()
+
+
+def test_the_modes_converge_in_steps_at_multiples_of_pi_w():
+    """docs/model.md §3.7: the k-th harmonic of the minor wave is resolved once M exceeds kπw,
+    so the error drops across M = 2πw and stays on a plateau until the next step."""
+    gait = Gait.from_fields("opposite", R=8.0, K=0.16, r=0.25, N=3.0, a=0.28, c=0.0)
+    band = math.pi * gait.minor_waves  # 95.8 modes
+    top = math.ceil(4 * band)
+    below, above, plateau = (round(f * band) for f in (1.8, 2.2, 2.9))
+    solver = make_solver(gait, resolution=Resolution(top, math.ceil(2.5 * top / 12)))
+    ref, *sols = solver.solve_levels(0.0, (plateau, above, below))
+
+    def error(sol) -> float:
+        return max(np.linalg.norm(sol.U - ref.U) / np.linalg.norm(ref.U),
+                   abs(sol.power / ref.power - 1))
+
+    at_plateau, at_above, at_below = (error(s) for s in sols)
+    assert at_below > 30 * at_above  # the step at 2πw
+    assert 0.2 < at_plateau / at_above < 5  # no step between 2.2 and 2.9 πw
+    assert at_plateau > 1e-7  # a plateau, not converged: the step at 3πw is still to come

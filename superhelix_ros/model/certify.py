@@ -9,7 +9,12 @@ of Ũ and η (the larger) when only that direction is coarsened or refined:
   nodes, the largest change counting (the modes converge in steps and with overshoot, so one
   close truncation can agree on a plateau). A truncated system is a leading block of the
   assembled one and shares its block factorisation (:mod:`.blocklu`): no assembly and no
-  extra factorisation flops.
+  extra factorisation flops. The modes change hardly varies over the period, so a level is
+  first judged on the first sample alone, then on every other one (``REJECT_FIRST``,
+  ``REJECT_HALF``): a change
+  above the tolerance there refines the modes at once, without solving the other samples. A
+  level is only ever accepted on all its samples, so this decides nothing but where to go
+  next.
 - **panels**: the quadrature coarsened to ``COARSE_PANELS`` × the panels, same modes, on
   ``PANEL_SAMPLES`` × the time samples (every other one: the quadrature error varies slowly
   over the period and a coarse solve costs nearly a fine one). A coarse quadrature so short
@@ -64,6 +69,12 @@ JUMP_GAIN = 0.12
 REFINE_PANELS = 1.4
 PROBE = 0.5
 PROBE_AGREEMENT = 0.1
+#: The modes are refined without solving a level's other samples when the modes change on its
+#: first sample exceeds ``REJECT_FIRST`` × the tolerance, or on every other sample (n/2 of n)
+#: ``REJECT_HALF`` × the tolerance. On the 127 refined levels of 86 gaits (the presets, an R–r
+#: map and 30 random draws) no level rejected so would have been accepted on all its samples.
+REJECT_FIRST = 2.0
+REJECT_HALF = 1.0
 MAX_LEVELS = 10
 #: A level within this tolerance is offered to ``swim(provisional=…)`` while refining on.
 PROVISIONAL_TOLERANCE = 1e-2
@@ -132,25 +143,33 @@ class _Certifier:
 
     def estimate(self, res: Resolution, skip: frozenset[str], early: bool,
                  previous: tuple[PeriodMeans, int] | None = None
-                 ) -> tuple[Resolution, PeriodMeans, dict[str, float | None], float]:
-        """Result and error components at ``res``; with ``early`` stop at the first component
-        above the tolerance that may be refined (not in ``skip``), leaving the rest None.
+                 ) -> tuple[Resolution, PeriodMeans, dict[str, float | None], float, int]:
+        """Result and error components at ``res``, the reciprocal condition number and the
+        number of time samples they were computed on; with ``early`` stop at the first
+        component above the tolerance that may be refined (not in ``skip``), leaving the rest
+        None, and judge the modes on fewer samples first (``REJECT_FIRST``, ``REJECT_HALF``).
         Beyond the definiteness limit (modes refined), the modes component also counts the
         change from ``previous`` (the means and time samples of the last level with fewer
         modes; infinite without one), on those time samples: a solution may drift slowly with
         M while its truncations agree."""
         n = res.time_samples
         level = self.level(res)
-        fine = level.means(n, 0, self.progress)
-        sols = level.solutions(n, None)
-        speed = float(np.sqrt(np.mean([s[0].U @ s[0].U for s in sols])))
-        rcond = min(s[0].rcond for s in sols)
         comps: dict[str, float | None] = {"modes": None, "panels": None, "time": None}
+        if early and "modes" not in skip and level.truncations and res.modes <= self.limit:
+            subsets = [(1, REJECT_FIRST)]  # the first sample, then n/2 of them (even n)
+            if n % 2 == 0 and n // 2 > 1:
+                subsets.append((n // 2, REJECT_HALF))
+            for m, factor in (item for item in subsets if item[0] < n):
+                speed, rcond = self.sample_scale(level, m)
+                comps["modes"] = self.modes_change(level, m, speed)
+                if comps["modes"] > factor * self.tol:
+                    return res, level.means(m, 0, None), comps, rcond, m
+        fine = level.means(n, 0, self.progress)
+        speed, rcond = self.sample_scale(level, n)
         if level.has_modes and not level.truncations:
             comps["modes"] = math.inf  # too few modes to truncate: nothing bounds their error
         if level.truncations:
-            comps["modes"] = max(self.change(fine, level.means(n, k, self.progress), speed)
-                                 for k in range(1, len(level.truncations) + 1))
+            comps["modes"] = self.modes_change(level, n, speed)
             if res.modes > self.limit and "modes" not in skip:
                 drift = math.inf
                 if previous is not None:  # compared on the time samples they share
@@ -158,7 +177,7 @@ class _Certifier:
                     drift = self.change(level.means(samples, 0, None), before, 0.0)
                 comps["modes"] = max(comps["modes"], drift)
             if early and "modes" not in skip and comps["modes"] > self.tol:
-                return res, fine, comps, rcond
+                return res, fine, comps, rcond, n
         comps["panels"] = self.panels_change(level, res, speed)
         if res.modes > self.limit and comps["panels"] is not None and "panels" not in skip:
             # beyond the limit the system is less well conditioned and a quadrature error is
@@ -166,9 +185,23 @@ class _Certifier:
             comps["panels"] = max(comps["panels"],
                                   self.panels_change(level, res, speed, REFINE_PANELS) or 0.0)
         if early and "panels" not in skip and (comps["panels"] or 0.0) > self.tol:
-            return res, fine, comps, rcond
+            return res, fine, comps, rcond, n
         res, fine, comps["time"] = self.time_change(res, fine, speed, "time" in skip)
-        return res, fine, comps, rcond
+        return res, fine, comps, rcond, res.time_samples
+
+    def sample_scale(self, level: _Level, n: int) -> tuple[float, float]:
+        """The rms body speed over the n samples of ``level`` (solving them; the scale of a
+        vanishing velocity) and their smallest reciprocal condition number."""
+        sols = level.solutions(n, self.progress)
+        return (float(np.sqrt(np.mean([s[0].U @ s[0].U for s in sols]))),
+                min(s[0].rcond for s in sols))
+
+    def modes_change(self, level: _Level, n: int, speed: float) -> float:
+        """The largest change of the means on n samples from the full system to each of its
+        truncations."""
+        fine = level.means(n, 0, None)
+        return max(self.change(fine, level.means(n, k, None), speed)
+                   for k in range(1, len(level.truncations) + 1))
 
     def panels_change(self, level: _Level, res: Resolution, speed: float,
                       factor: float = COARSE_PANELS) -> float | None:
@@ -219,7 +252,7 @@ def _coarser_modes(history: list[dict], modes: int) -> tuple[PeriodMeans, int] |
     there is none): what a drift in M is measured against."""
     for entry in reversed(history):
         if entry["resolution"]["modes"] < modes:
-            return entry["means"], entry["resolution"]["time_samples"]
+            return entry["means"], entry["estimated_on"]
     return None
 
 
@@ -278,14 +311,16 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     for count in range(1, MAX_LEVELS + 1):
         try:
             previous = _coarser_modes(history, res.modes)
-            res, means, comps, rcond = cert.estimate(res, fixed, early=True, previous=previous)
+            res, means, comps, rcond, used = cert.estimate(res, fixed, early=True,
+                                                           previous=previous)
         except ResolutionError:
             if "panels" in fixed or count == MAX_LEVELS:
                 raise
             res = replace(res, panels=math.ceil(REFINE_PANELS * res.panels))  # short quadrature
             continue
-        history.append({"resolution": res.as_dict(), **comps, "rcond": rcond, "means": means})
-        sols = cert.level(res).solutions(res.time_samples, None)
+        history.append({"resolution": res.as_dict(), **comps, "rcond": rcond,
+                        "estimated_on": used, "means": means})
+        sols = cert.level(res).solutions(used, None)
         lossless = sum(not s[0].dissipative for s in sols)
         if lossless:
             reason = (f"the discretised operator is not dissipative at {lossless} of "
@@ -329,6 +364,7 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
                     + (f" ({', '.join(unknown)} not yet estimated)" if unknown else ""))
             accuracy = Accuracy(tol, comps["modes"], comps["panels"], comps["time"],
                                 levels=len(history), adaptive=True, reason=note)
+            means = cert.level(res).means(res.time_samples, 0, None)  # on all its samples
             provisional(_result(gait, model, cert.level(res), res, means, accuracy, start))
             provisional = None
         res = following
@@ -337,7 +373,8 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     if reason is not None and any(v is None for v in comps.values()):
         last_modes = history[-1]["modes"] if history else None
         previous = _coarser_modes(history, res.modes)
-        res, means, comps, rcond = cert.estimate(res, fixed, early=False, previous=previous)
+        res, means, comps, rcond, _ = cert.estimate(res, fixed, early=False,
+                                                    previous=previous)
         if last_modes is not None and comps["modes"] is not None:
             comps["modes"] = max(comps["modes"], last_modes)
     if reason is not None:

@@ -1,0 +1,63 @@
+"""How the Legendre modes converge: the error of Ũ and η against the number of modes M, in units
+of ``πw`` (w minor waves on the body), from one fine factorisation and its leading blocks (a
+study: figures are printed, nothing asserted; docs/model.md §3.7, "The modes converge in steps").
+
+    python benchmarks/mode_staircase.py [--species tenebrio_molitor] [--chirality opposite]
+                                        [--R R --K K --r r --N N --a a] [--samples 4]
+
+The reference is the finest system (``--top`` × πw modes, 2.5 nodes per mode, ``--samples`` time
+samples); each row is its leading block truncated to M modes on the same nodes, so only the
+modes change. The error drops in steps near M = πw, 2πw, 3πw, …: the k-th harmonic of the minor
+wave is resolved once M exceeds kπw.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from superhelix_ros.blas import use_one_blas_thread
+from superhelix_ros.model import Gait, Resolution, make_solver, preset
+from superhelix_ros.model.swimming import PERIOD, period_means, signals_of
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--species", default="tenebrio_molitor")
+    parser.add_argument("--chirality", default="opposite")
+    for name in ("R", "K", "r", "N", "a"):
+        parser.add_argument(f"--{name}", type=float, help="a free gait instead of the preset")
+    parser.add_argument("--samples", type=int, default=4, help="time samples per period")
+    parser.add_argument("--top", type=float, default=5.0, help="reference modes in units of πw")
+    parser.add_argument("--rows", type=int, default=30)
+    opts = parser.parse_args()
+    use_one_blas_thread()
+    fields = {k: getattr(opts, k) for k in ("R", "K", "r", "N", "a")}
+    if any(v is not None for v in fields.values()):
+        gait = Gait.from_fields(opts.chirality, c=0.0, **{k: v for k, v in fields.items()
+                                                            if v is not None})
+    else:
+        gait = preset(opts.species, opts.chirality).replace(c=0.0)
+    band = math.pi * gait.minor_waves
+    top = min(1500, math.ceil(opts.top * band))
+    panels = max(math.ceil(gait.minor_waves), math.ceil(2.5 * top / 12))
+    ms = sorted({int(round(m)) for m in np.geomspace(max(4, 0.7 * band), top, opts.rows)}
+                - {top}, reverse=True)
+    solver = make_solver(gait, resolution=Resolution(top, panels))
+    sols = [solver.solve_levels(PERIOD * k / opts.samples, ms) for k in range(opts.samples)]
+    means = [period_means(signals_of([s[j] for s in sols]), solver.xi_par, solver.length0)
+             for j in range(len(ms) + 1)]
+    ref = means[0]
+    print(f"w = {gait.minor_waves:.2f} minor waves, pi w = {band:.1f} modes, steepness "
+          f"r R^2 K = {gait.steepness:.2f}; reference {top} modes on {solver.disc.size} nodes")
+    print(f"{'M':>5s} {'M/(pi w)':>9s} {'U~ rel. error':>14s} {'eta rel. error':>15s}")
+    for m, mean in sorted(zip([top, *ms], means, strict=True))[:-1]:
+        print(f"{m:5d} {m / band:9.2f} {abs(mean.U_tilde / ref.U_tilde - 1):14.1e} "
+              f"{abs(mean.eta / ref.eta - 1):15.1e}")
+    print("(errors are against the reference, whose own modes error is not included)")
+
+
+if __name__ == "__main__":
+    main()
