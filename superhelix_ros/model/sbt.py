@@ -62,7 +62,7 @@ class SbtSolver(FilamentSolver):
         Z = (self.c0 - 2.0 - self._Ln)[None, :] * P
         local_delta = (self.c0 + 2.0 - self._Ln)[None, :]
         p = d.order
-        rows_per = max(1, _BLOCK_ELEMENTS // (7 * q))
+        rows_per = max(1, _BLOCK_ELEMENTS // (7 * q * p)) * p  # whole panels (_local_block)
         X, s = snap.X, snap.s
 
         def fill(lo: int) -> None:
@@ -116,9 +116,13 @@ class SbtSolver(FilamentSolver):
 
     def _local_block(self, snap: Snapshot, rows: slice, P: np.ndarray) -> np.ndarray:
         """Own-panel part of the remainder kernel on the split rules, as ``B[pair, i, n]`` =
-        ``∫_{own panel} G_pair(s_i, s~) P_n(s~) ds~`` (f interpolated from the panel's nodes)."""
+        ``∫_{own panel} G_pair(s_i, s~) P_n(s~) ds~`` (f interpolated from the panel's nodes),
+        for ``rows`` made of whole panels (node i is in panel i // p)."""
         d = self.disc
         M = self.resolution.modes
+        p = d.order
+        if rows.start % p or (rows.stop - rows.start) % p:
+            raise ValueError(f"rows {rows.start}:{rows.stop} are not whole panels of {p} nodes")
         sp = d.split_nodes[rows]
         nb, nk = sp.shape
         Xl, dXl, _ = self.curve.evaluate(sp, snap.t)
@@ -137,8 +141,9 @@ class SbtSolver(FilamentSolver):
             Gw[:, k] = g * w_l
         # f on the split nodes from its values on the panel's own nodes (degree p - 1)
         W = Gw @ d.split_interpolation(rows)  # (i, pair, j)
-        Pp = P.reshape(-1, d.order, M)[d.panel[rows]]
-        return (W @ Pp).transpose(1, 0, 2)
+        # one product per panel: its p rows × 6 pairs against the panel's p nodes
+        B = np.matmul(W.reshape(-1, p * 6, p), P[rows].reshape(-1, p, M))
+        return B.reshape(nb, 6, M).transpose(1, 0, 2)
 
     def force_operators(self, snap: Snapshot, modes: Sequence[int]) -> list[ForceOperator]:
         """``v ↦ f``: project v on the first m test functions, solve the leading 3m × 3m block
