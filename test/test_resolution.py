@@ -119,30 +119,38 @@ def test_a_refinement_beyond_the_bounds_is_reported_not_raised(culicoides_same, 
     assert "modes <= 1500" in acc.reason and acc.modes > acc.tolerance
 
 
-def test_a_level_refined_in_modes_is_judged_on_fewer_samples_without_changing_the_result(
-        culicoides_same, monkeypatch):
-    from superhelix_ros.model import certify
-
+def test_a_level_refined_in_modes_may_be_judged_on_fewer_samples_the_result_never_is():
+    gait = preset("tenebrio_molitor", "same")  # first level 241 modes: a change of 2.7e-2
     notes: list[str] = []
-    quick = swim(culicoides_same, progress=notes.append)
-    history = quick.accuracy.history
-    first = history[0]
-    samples = first["resolution"]["time_samples"]
-    assert first["modes"] > TOLERANCE and first["estimated_on"] < samples
+    result = swim(gait, progress=notes.append)
+    first, *_, last = result.accuracy.history
+    res0 = first["resolution"]
+    assert first["modes"] > 6 * TOLERANCE and first["estimated_on"] == 1 < res0["time_samples"]
     # the samples of a rejected level that were not needed were never solved
-    solved = sum(n.startswith(f"modes {first['resolution']['modes']} panels "
-                              f"{first['resolution']['panels']}:") for n in notes)
-    assert solved == first["estimated_on"]
-    last = history[-1]
-    assert last["estimated_on"] == quick.resolution.time_samples
-    monkeypatch.setattr(certify, "REJECT_FIRST", math.inf)
-    monkeypatch.setattr(certify, "REJECT_HALF", math.inf)
-    full = swim(culicoides_same)
-    assert all(h["estimated_on"] == h["resolution"]["time_samples"]
-               for h in full.accuracy.history)
-    assert full.resolution == quick.resolution
-    assert (full.U_tilde, full.eta) == (quick.U_tilde, quick.eta)
-    assert full.accuracy.components() == quick.accuracy.components()
+    assert sum(n.startswith(f"modes {res0['modes']} panels {res0['panels']}:")
+               for n in notes) == 1
+    # the result, its modes and its panels components are those of its resolution on all
+    # its samples
+    assert last["estimated_on"] == result.resolution.time_samples == len(result.signals.t)
+    fixed = swim(gait, resolution=result.resolution)
+    assert (fixed.U_tilde, fixed.eta) == (result.U_tilde, result.eta)
+    assert (fixed.accuracy.modes, fixed.accuracy.panels) == (result.accuracy.modes,
+                                                              result.accuracy.panels)
+
+
+def test_a_provisional_result_is_made_on_all_the_samples_of_its_level():
+    gait = preset("bacillus_rossius", "opposite")  # first level judged on one sample
+    offered: list = []
+    result = swim(gait, provisional=offered.append)
+    first = result.accuracy.history[0]
+    assert first["estimated_on"] == 1
+    (early,) = offered
+    n = first["resolution"]["time_samples"]
+    assert early.resolution.modes == first["resolution"]["modes"] and len(early.signals.t) == n
+    alone = swim(gait, resolution=early.resolution)  # that level on all its samples
+    assert (early.U_tilde, early.eta, early.accuracy.modes) == (alone.U_tilde, alone.eta,
+                                                                 alone.accuracy.modes)
+    assert "provisional" in early.accuracy.reason and result.accuracy.converged
 
 
 def test_the_modes_converge_in_steps_at_multiples_of_pi_w():

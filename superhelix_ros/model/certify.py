@@ -9,12 +9,12 @@ of Ũ and η (the larger) when only that direction is coarsened or refined:
   nodes, the largest change counting (the modes converge in steps and with overshoot, so one
   close truncation can agree on a plateau). A truncated system is a leading block of the
   assembled one and shares its block factorisation (:mod:`.blocklu`): no assembly and no
-  extra factorisation flops. The modes change hardly varies over the period, so a level is
-  first judged on the first sample alone, then on every other one (``REJECT_FIRST``,
-  ``REJECT_HALF``): a change
-  above the tolerance there refines the modes at once, without solving the other samples. A
-  level is only ever accepted on all its samples, so this decides nothing but where to go
-  next.
+  extra factorisation flops. The modes change varies little over the period, so below the
+  definiteness limit a level is first judged on its first time sample alone, then (even n ≥ 4)
+  on every other one: a change above ``REJECT_FIRST`` resp. ``REJECT_HALF`` × the tolerance
+  there refines the modes at once, without solving the other samples (the next step is sized
+  from that change). A level is only ever accepted, reported or offered as provisional on all
+  its samples.
 - **panels**: the quadrature coarsened to ``COARSE_PANELS`` × the panels, same modes, on
   ``PANEL_SAMPLES`` × the time samples (every other one: the quadrature error varies slowly
   over the period and a coarse solve costs nearly a fine one). A coarse quadrature so short
@@ -72,9 +72,11 @@ PROBE_AGREEMENT = 0.1
 #: The modes are refined without solving a level's other samples when the modes change on its
 #: first sample exceeds ``REJECT_FIRST`` × the tolerance, or on every other sample (n/2 of n)
 #: ``REJECT_HALF`` × the tolerance. On the 127 refined levels of 86 gaits (the presets, an R–r
-#: map and 30 random draws) no level rejected so would have been accepted on all its samples.
-REJECT_FIRST = 2.0
-REJECT_HALF = 1.0
+#: map and 30 random draws) the change on the first sample was 0.03–4.3× the change on all
+#: four, on two of them 0.03–1.6×: with these margins a level that all its samples accept is
+#: not refined for its first samples' sake.
+REJECT_FIRST = 6.0
+REJECT_HALF = 2.5
 MAX_LEVELS = 10
 #: A level within this tolerance is offered to ``swim(provisional=…)`` while refining on.
 PROVISIONAL_TOLERANCE = 1e-2
@@ -142,16 +144,16 @@ class _Certifier:
                    relative_change(a.eta, b.eta, eta_floor))
 
     def estimate(self, res: Resolution, skip: frozenset[str], early: bool,
-                 previous: tuple[PeriodMeans, int] | None = None
+                 previous: Resolution | None = None
                  ) -> tuple[Resolution, PeriodMeans, dict[str, float | None], float, int]:
         """Result and error components at ``res``, the reciprocal condition number and the
         number of time samples they were computed on; with ``early`` stop at the first
         component above the tolerance that may be refined (not in ``skip``), leaving the rest
         None, and judge the modes on fewer samples first (``REJECT_FIRST``, ``REJECT_HALF``).
         Beyond the definiteness limit (modes refined), the modes component also counts the
-        change from ``previous`` (the means and time samples of the last level with fewer
-        modes; infinite without one), on those time samples: a solution may drift slowly with
-        M while its truncations agree."""
+        change from ``previous`` (the last level with fewer modes, on all its time samples;
+        infinite without one), on those time samples: a solution may drift slowly with M while
+        its truncations agree."""
         n = res.time_samples
         level = self.level(res)
         comps: dict[str, float | None] = {"modes": None, "panels": None, "time": None}
@@ -173,7 +175,8 @@ class _Certifier:
             if res.modes > self.limit and "modes" not in skip:
                 drift = math.inf
                 if previous is not None:  # compared on the time samples they share
-                    before, samples = previous
+                    samples = previous.time_samples
+                    before = self.level(previous).means(samples, 0, self.progress)
                     drift = self.change(level.means(samples, 0, None), before, 0.0)
                 comps["modes"] = max(comps["modes"], drift)
             if early and "modes" not in skip and comps["modes"] > self.tol:
@@ -247,13 +250,29 @@ class _Certifier:
         return replace(res, time_samples=2 * n), double, self.change(double, fine, speed)
 
 
-def _coarser_modes(history: list[dict], modes: int) -> tuple[PeriodMeans, int] | None:
-    """The result and time samples of the last level with fewer modes than ``modes`` (None if
-    there is none): what a drift in M is measured against."""
+def _coarser_modes(history: list[dict], modes: int) -> Resolution | None:
+    """The resolution of the last level with fewer modes than ``modes`` (None if there is
+    none): what a drift in M is measured against."""
     for entry in reversed(history):
         if entry["resolution"]["modes"] < modes:
-            return entry["means"], entry["estimated_on"]
+            return Resolution(**entry["resolution"])
     return None
+
+
+def _not_dissipative(cert: _Certifier, res: Resolution, n: int) -> str | None:
+    """Why the first n samples at ``res`` cannot be trusted (a solve that is not dissipative),
+    or None."""
+    sols = cert.level(res).solutions(n, cert.progress)
+    lossless = sum(not s[0].dissipative for s in sols)
+    if not lossless:
+        return None
+    eps = cert.gait.epsilon
+    return (f"the discretised operator is not dissipative at {lossless} of {len(sols)} "
+            f"instants (a resistance matrix that is not positive definite or a negative "
+            f"power): at eps = {eps:.3g}, "
+            + (f"{res.modes} modes are beyond the definiteness limit {cert.limit} and slender "
+               "body theory does not describe this filament" if res.modes > cert.limit else
+               f"{res.modes} modes on {res.panels} panels are too coarse for it"))
 
 
 def _refined(res: Resolution, direction: str, minor_waves: float, excess: float,
@@ -290,8 +309,8 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     each; the others are refined until the estimate is at most ``tol``. ``progress`` is called
     with a short note after every solve. ``provisional`` is called once, with the result of
     the first level whose known components are within :data:`PROVISIONAL_TOLERANCE` when that
-    level is not yet the answer (its accuracy gives the reason "provisional, refining to …";
-    nothing is solved twice).
+    level is not yet the answer, on all its time samples (its accuracy gives the reason
+    "provisional, refining to …"; nothing is solved twice).
     """
     tol = check_tolerance(tol)
     solver_class(model)
@@ -320,16 +339,8 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
             continue
         history.append({"resolution": res.as_dict(), **comps, "rcond": rcond,
                         "estimated_on": used, "means": means})
-        sols = cert.level(res).solutions(used, None)
-        lossless = sum(not s[0].dissipative for s in sols)
-        if lossless:
-            reason = (f"the discretised operator is not dissipative at {lossless} of "
-                      f"{len(sols)} instants (a resistance matrix that is not positive definite "
-                      f"or a negative power): at eps = {gait.epsilon:.3g}, "
-                      + (f"{res.modes} modes are beyond the definiteness limit {cert.limit} and "
-                         "slender body theory does not describe this filament"
-                         if res.modes > cert.limit else
-                         f"{res.modes} modes on {res.panels} panels are too coarse for it"))
+        reason = _not_dissipative(cert, res, used)
+        if reason is not None:
             break
         todo = [k for k in ("modes", "panels", "time")
                 if comps[k] is not None and comps[k] > tol]
@@ -359,24 +370,20 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
             break
         if provisional is not None and all(v is None or v <= PROVISIONAL_TOLERANCE
                                            for v in comps.values()):
-            unknown = [k for k, v in comps.items() if v is None]
-            note = (f"provisional, refining to {tol:g}"
-                    + (f" ({', '.join(unknown)} not yet estimated)" if unknown else ""))
-            accuracy = Accuracy(tol, comps["modes"], comps["panels"], comps["time"],
-                                levels=len(history), adaptive=True, reason=note)
-            means = cert.level(res).means(res.time_samples, 0, None)  # on all its samples
-            provisional(_result(gait, model, cert.level(res), res, means, accuracy, start))
-            provisional = None
+            if _offer(cert, res, comps, used, len(history), gait, model, start, provisional):
+                provisional = None
         res = following
     else:
         reason = f"not reached within {MAX_LEVELS} resolutions"
     if reason is not None and any(v is None for v in comps.values()):
-        last_modes = history[-1]["modes"] if history else None
+        whole = bool(history) and history[-1]["estimated_on"] == res.time_samples
+        last_modes = history[-1]["modes"] if whole else None  # not a subset's estimate
         previous = _coarser_modes(history, res.modes)
         res, means, comps, rcond, _ = cert.estimate(res, fixed, early=False,
                                                     previous=previous)
         if last_modes is not None and comps["modes"] is not None:
             comps["modes"] = max(comps["modes"], last_modes)
+        reason = _not_dissipative(cert, res, res.time_samples) or reason
     if reason is not None:
         reason = f"{reason} (best at modes {res.modes}, panels {res.panels}, " \
                  f"time samples {res.time_samples})"
@@ -385,6 +392,31 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
                         history=tuple({k: v for k, v in e.items() if k != "means"}
                                       for e in history))
     return _result(gait, model, cert.level(res), res, means, accuracy, start)
+
+
+def _offer(cert: _Certifier, res: Resolution, comps: dict[str, float | None], used: int,
+           levels: int, gait: Gait, model: str, start: float,
+           provisional: Callable[[SwimResult], None]) -> bool:
+    """Call ``provisional`` with the result at ``res`` on all its samples (a level judged on
+    fewer has the rest solved and its modes change made on all of them first), unless it is
+    then beyond :data:`PROVISIONAL_TOLERANCE` or not dissipative; whether it was called."""
+    level = cert.level(res)
+    n = res.time_samples
+    comps = dict(comps)
+    if used < n:
+        speed, _ = cert.sample_scale(level, n)
+        comps["modes"] = cert.modes_change(level, n, speed)
+    if comps["modes"] is not None and comps["modes"] > PROVISIONAL_TOLERANCE:
+        return False
+    if _not_dissipative(cert, res, n) is not None:
+        return False
+    unknown = [k for k, v in comps.items() if v is None]
+    note = (f"provisional, refining to {cert.tol:g}"
+            + (f" ({', '.join(unknown)} not yet estimated)" if unknown else ""))
+    accuracy = Accuracy(cert.tol, comps["modes"], comps["panels"], comps["time"],
+                        levels=levels, adaptive=True, reason=note)
+    provisional(_result(gait, model, level, res, level.means(n, 0, None), accuracy, start))
+    return True
 
 
 def _result(gait: Gait, model: str, level: _Level, res: Resolution, means: PeriodMeans,
