@@ -242,10 +242,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             r = level["resolution"]
             parts = "  ".join(f"{k} {level[k]:.1e}" if level[k] is not None else f"{k} -"
                               for k in ("modes", "panels", "time"))
-            on = level["estimated_on"]
-            judged = f", judged on {on} of them" if on < r["time_samples"] else ""
             print(f"  level      M {r['modes']:4d}  panels {r['panels']:4d}  time samples "
-                  f"{r['time_samples']:3d}:  {parts}  (rcond {level['rcond']:.1e}{judged})")
+                  f"{r['time_samples']:3d}:  {parts}  (rcond {level['rcond']:.1e})")
     if not acc.converged:
         print(f"superhelix: warning: not converged to {acc.tolerance:g}: {acc.summary()}",
               file=sys.stderr)

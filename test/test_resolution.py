@@ -119,38 +119,20 @@ def test_a_refinement_beyond_the_bounds_is_reported_not_raised(culicoides_same, 
     assert "modes <= 1500" in acc.reason and acc.modes > acc.tolerance
 
 
-def test_a_level_refined_in_modes_may_be_judged_on_fewer_samples_the_result_never_is():
-    gait = preset("tenebrio_molitor", "same")  # first level 241 modes: a change of 2.7e-2
-    notes: list[str] = []
-    result = swim(gait, progress=notes.append)
-    first, *_, last = result.accuracy.history
-    res0 = first["resolution"]
-    assert first["modes"] > 6 * TOLERANCE and first["estimated_on"] == 1 < res0["time_samples"]
-    # the samples of a rejected level that were not needed were never solved
-    assert sum(n.startswith(f"modes {res0['modes']} panels {res0['panels']}:")
-               for n in notes) == 1
-    # the result, its modes and its panels components are those of its resolution on all
-    # its samples
-    assert last["estimated_on"] == result.resolution.time_samples == len(result.signals.t)
-    fixed = swim(gait, resolution=result.resolution)
-    assert (fixed.U_tilde, fixed.eta) == (result.U_tilde, result.eta)
-    assert (fixed.accuracy.modes, fixed.accuracy.panels) == (result.accuracy.modes,
-                                                              result.accuracy.panels)
+def test_a_run_out_of_levels_reports_the_last_level_it_estimated(culicoides_same, monkeypatch):
+    from superhelix_ros.model import certify
 
-
-def test_a_provisional_result_is_made_on_all_the_samples_of_its_level():
-    gait = preset("bacillus_rossius", "opposite")  # first level judged on one sample
-    offered: list = []
-    result = swim(gait, provisional=offered.append)
-    first = result.accuracy.history[0]
-    assert first["estimated_on"] == 1
-    (early,) = offered
-    n = first["resolution"]["time_samples"]
-    assert early.resolution.modes == first["resolution"]["modes"] and len(early.signals.t) == n
-    alone = swim(gait, resolution=early.resolution)  # that level on all its samples
-    assert (early.U_tilde, early.eta, early.accuracy.modes) == (alone.U_tilde, alone.eta,
-                                                                 alone.accuracy.modes)
-    assert "provisional" in early.accuracy.reason and result.accuracy.converged
+    monkeypatch.setattr(certify, "MAX_LEVELS", 1)  # Culicoides (same) needs three
+    result = swim(culicoides_same)
+    acc = result.accuracy
+    assert not acc.converged and "not reached within 1 resolutions" in acc.reason
+    (level,) = acc.history
+    res = result.resolution  # that level's modes and panels (its time samples may double)
+    assert (res.modes, res.panels) == (level["resolution"]["modes"], level["resolution"]["panels"])
+    assert acc.modes == level["modes"] and None not in acc.components().values()
+    fixed = swim(culicoides_same, resolution=res)
+    assert (result.U_tilde, result.eta) == (fixed.U_tilde, fixed.eta)
+    assert len(result.signals.t) == res.time_samples
 
 
 def test_the_modes_converge_in_steps_at_multiples_of_pi_w():

@@ -9,12 +9,7 @@ of Ũ and η (the larger) when only that direction is coarsened or refined:
   nodes, the largest change counting (the modes converge in steps and with overshoot, so one
   close truncation can agree on a plateau). A truncated system is a leading block of the
   assembled one and shares its block factorisation (:mod:`.blocklu`): no assembly and no
-  extra factorisation flops. The modes change varies little over the period, so below the
-  definiteness limit a level is first judged on its first time sample alone, then (even n ≥ 4)
-  on every other one: a change above ``REJECT_FIRST`` resp. ``REJECT_HALF`` × the tolerance
-  there refines the modes at once, without solving the other samples (the next step is sized
-  from that change). A level is only ever accepted, reported or offered as provisional on all
-  its samples.
+  extra factorisation flops.
 - **panels**: the quadrature coarsened to ``COARSE_PANELS`` × the panels, same modes, on
   ``PANEL_SAMPLES`` × the time samples (every other one: the quadrature error varies slowly
   over the period and a coarse solve costs nearly a fine one). A coarse quadrature so short
@@ -69,14 +64,6 @@ JUMP_GAIN = 0.12
 REFINE_PANELS = 1.4
 PROBE = 0.5
 PROBE_AGREEMENT = 0.1
-#: The modes are refined without solving a level's other samples when the modes change on its
-#: first sample exceeds ``REJECT_FIRST`` × the tolerance, or on every other sample (n/2 of n)
-#: ``REJECT_HALF`` × the tolerance. On the 127 refined levels of 86 gaits (the presets, an R–r
-#: map and 30 random draws) the change on the first sample was 0.03–4.3× the change on all
-#: four, on two of them 0.03–1.6×: with these margins a level that all its samples accept is
-#: not refined for its first samples' sake.
-REJECT_FIRST = 6.0
-REJECT_HALF = 2.5
 MAX_LEVELS = 10
 #: A level within this tolerance is offered to ``swim(provisional=…)`` while refining on.
 PROVISIONAL_TOLERANCE = 1e-2
@@ -144,43 +131,34 @@ class _Certifier:
                    relative_change(a.eta, b.eta, eta_floor))
 
     def estimate(self, res: Resolution, skip: frozenset[str], early: bool,
-                 previous: Resolution | None = None
-                 ) -> tuple[Resolution, PeriodMeans, dict[str, float | None], float, int]:
-        """Result and error components at ``res``, the reciprocal condition number and the
-        number of time samples they were computed on; with ``early`` stop at the first
-        component above the tolerance that may be refined (not in ``skip``), leaving the rest
-        None, and judge the modes on fewer samples first (``REJECT_FIRST``, ``REJECT_HALF``).
+                 previous: tuple[PeriodMeans, int] | None = None
+                 ) -> tuple[Resolution, PeriodMeans, dict[str, float | None], float]:
+        """Result and error components at ``res``; with ``early`` stop at the first component
+        above the tolerance that may be refined (not in ``skip``), leaving the rest None.
         Beyond the definiteness limit (modes refined), the modes component also counts the
-        change from ``previous`` (the last level with fewer modes, on all its time samples;
-        infinite without one), on those time samples: a solution may drift slowly with M while
-        its truncations agree."""
+        change from ``previous`` (the means and time samples of the last level with fewer
+        modes; infinite without one), on those time samples: a solution may drift slowly with
+        M while its truncations agree."""
         n = res.time_samples
         level = self.level(res)
-        comps: dict[str, float | None] = {"modes": None, "panels": None, "time": None}
-        if early and "modes" not in skip and level.truncations and res.modes <= self.limit:
-            subsets = [(1, REJECT_FIRST)]  # the first sample, then n/2 of them (even n)
-            if n % 2 == 0 and n // 2 > 1:
-                subsets.append((n // 2, REJECT_HALF))
-            for m, factor in (item for item in subsets if item[0] < n):
-                speed, rcond = self.sample_scale(level, m)
-                comps["modes"] = self.modes_change(level, m, speed)
-                if comps["modes"] > factor * self.tol:
-                    return res, level.means(m, 0, None), comps, rcond, m
         fine = level.means(n, 0, self.progress)
-        speed, rcond = self.sample_scale(level, n)
+        sols = level.solutions(n, None)
+        speed = float(np.sqrt(np.mean([s[0].U @ s[0].U for s in sols])))
+        rcond = min(s[0].rcond for s in sols)
+        comps: dict[str, float | None] = {"modes": None, "panels": None, "time": None}
         if level.has_modes and not level.truncations:
             comps["modes"] = math.inf  # too few modes to truncate: nothing bounds their error
         if level.truncations:
-            comps["modes"] = self.modes_change(level, n, speed)
+            comps["modes"] = max(self.change(fine, level.means(n, k, self.progress), speed)
+                                 for k in range(1, len(level.truncations) + 1))
             if res.modes > self.limit and "modes" not in skip:
                 drift = math.inf
                 if previous is not None:  # compared on the time samples they share
-                    samples = previous.time_samples
-                    before = self.level(previous).means(samples, 0, self.progress)
+                    before, samples = previous
                     drift = self.change(level.means(samples, 0, None), before, 0.0)
                 comps["modes"] = max(comps["modes"], drift)
             if early and "modes" not in skip and comps["modes"] > self.tol:
-                return res, fine, comps, rcond, n
+                return res, fine, comps, rcond
         comps["panels"] = self.panels_change(level, res, speed)
         if res.modes > self.limit and comps["panels"] is not None and "panels" not in skip:
             # beyond the limit the system is less well conditioned and a quadrature error is
@@ -188,23 +166,9 @@ class _Certifier:
             comps["panels"] = max(comps["panels"],
                                   self.panels_change(level, res, speed, REFINE_PANELS) or 0.0)
         if early and "panels" not in skip and (comps["panels"] or 0.0) > self.tol:
-            return res, fine, comps, rcond, n
+            return res, fine, comps, rcond
         res, fine, comps["time"] = self.time_change(res, fine, speed, "time" in skip)
-        return res, fine, comps, rcond, res.time_samples
-
-    def sample_scale(self, level: _Level, n: int) -> tuple[float, float]:
-        """The rms body speed over the n samples of ``level`` (solving them; the scale of a
-        vanishing velocity) and their smallest reciprocal condition number."""
-        sols = level.solutions(n, self.progress)
-        return (float(np.sqrt(np.mean([s[0].U @ s[0].U for s in sols]))),
-                min(s[0].rcond for s in sols))
-
-    def modes_change(self, level: _Level, n: int, speed: float) -> float:
-        """The largest change of the means on n samples from the full system to each of its
-        truncations."""
-        fine = level.means(n, 0, None)
-        return max(self.change(fine, level.means(n, k, None), speed)
-                   for k in range(1, len(level.truncations) + 1))
+        return res, fine, comps, rcond
 
     def panels_change(self, level: _Level, res: Resolution, speed: float,
                       factor: float = COARSE_PANELS) -> float | None:
@@ -250,29 +214,13 @@ class _Certifier:
         return replace(res, time_samples=2 * n), double, self.change(double, fine, speed)
 
 
-def _coarser_modes(history: list[dict], modes: int) -> Resolution | None:
-    """The resolution of the last level with fewer modes than ``modes`` (None if there is
-    none): what a drift in M is measured against."""
+def _coarser_modes(history: list[dict], modes: int) -> tuple[PeriodMeans, int] | None:
+    """The result and time samples of the last level with fewer modes than ``modes`` (None if
+    there is none): what a drift in M is measured against."""
     for entry in reversed(history):
         if entry["resolution"]["modes"] < modes:
-            return Resolution(**entry["resolution"])
+            return entry["means"], entry["resolution"]["time_samples"]
     return None
-
-
-def _not_dissipative(cert: _Certifier, res: Resolution, n: int) -> str | None:
-    """Why the first n samples at ``res`` cannot be trusted (a solve that is not dissipative),
-    or None."""
-    sols = cert.level(res).solutions(n, cert.progress)
-    lossless = sum(not s[0].dissipative for s in sols)
-    if not lossless:
-        return None
-    eps = cert.gait.epsilon
-    return (f"the discretised operator is not dissipative at {lossless} of {len(sols)} "
-            f"instants (a resistance matrix that is not positive definite or a negative "
-            f"power): at eps = {eps:.3g}, "
-            + (f"{res.modes} modes are beyond the definiteness limit {cert.limit} and slender "
-               "body theory does not describe this filament" if res.modes > cert.limit else
-               f"{res.modes} modes on {res.panels} panels are too coarse for it"))
 
 
 def _refined(res: Resolution, direction: str, minor_waves: float, excess: float,
@@ -296,6 +244,21 @@ def _refined(res: Resolution, direction: str, minor_waves: float, excess: float,
     return replace(res, time_samples=2 * res.time_samples)
 
 
+def _not_dissipative(cert: _Certifier, res: Resolution) -> str | None:
+    """Why the solves at ``res`` cannot be trusted (one that is not dissipative: a resistance
+    matrix that is not positive definite or a negative power), or None."""
+    sols = cert.level(res).solutions(res.time_samples, None)
+    lossless = sum(not s[0].dissipative for s in sols)
+    if not lossless:
+        return None
+    return (f"the discretised operator is not dissipative at {lossless} of {len(sols)} "
+            "instants (a resistance matrix that is not positive definite or a negative "
+            f"power): at eps = {cert.gait.epsilon:.3g}, "
+            + (f"{res.modes} modes are beyond the definiteness limit {cert.limit} and slender "
+               "body theory does not describe this filament" if res.modes > cert.limit else
+               f"{res.modes} modes on {res.panels} panels are too coarse for it"))
+
+
 def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None,
          modes: int | None = None, panels: int | None = None, time_samples: int | None = None,
          tol: float = TOLERANCE, progress: Progress | None = None,
@@ -309,8 +272,8 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     each; the others are refined until the estimate is at most ``tol``. ``progress`` is called
     with a short note after every solve. ``provisional`` is called once, with the result of
     the first level whose known components are within :data:`PROVISIONAL_TOLERANCE` when that
-    level is not yet the answer, on all its time samples (its accuracy gives the reason
-    "provisional, refining to …"; nothing is solved twice).
+    level is not yet the answer (its accuracy gives the reason "provisional, refining to …";
+    nothing is solved twice).
     """
     tol = check_tolerance(tol)
     solver_class(model)
@@ -330,16 +293,14 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     for count in range(1, MAX_LEVELS + 1):
         try:
             previous = _coarser_modes(history, res.modes)
-            res, means, comps, rcond, used = cert.estimate(res, fixed, early=True,
-                                                           previous=previous)
+            res, means, comps, rcond = cert.estimate(res, fixed, early=True, previous=previous)
         except ResolutionError:
             if "panels" in fixed or count == MAX_LEVELS:
                 raise
             res = replace(res, panels=math.ceil(REFINE_PANELS * res.panels))  # short quadrature
             continue
-        history.append({"resolution": res.as_dict(), **comps, "rcond": rcond,
-                        "estimated_on": used, "means": means})
-        reason = _not_dissipative(cert, res, used)
+        history.append({"resolution": res.as_dict(), **comps, "rcond": rcond, "means": means})
+        reason = _not_dissipative(cert, res)
         if reason is not None:
             break
         todo = [k for k in ("modes", "panels", "time")
@@ -370,20 +331,25 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
             break
         if provisional is not None and all(v is None or v <= PROVISIONAL_TOLERANCE
                                            for v in comps.values()):
-            if _offer(cert, res, comps, used, len(history), gait, model, start, provisional):
-                provisional = None
+            unknown = [k for k, v in comps.items() if v is None]
+            note = (f"provisional, refining to {tol:g}"
+                    + (f" ({', '.join(unknown)} not yet estimated)" if unknown else ""))
+            accuracy = Accuracy(tol, comps["modes"], comps["panels"], comps["time"],
+                                levels=len(history), adaptive=True, reason=note)
+            provisional(_result(gait, model, cert.level(res), res, means, accuracy, start))
+            provisional = None
+        if count == MAX_LEVELS:  # the result stays the last level estimated
+            reason = f"not reached within {MAX_LEVELS} resolutions"
+            break
         res = following
-    else:
-        reason = f"not reached within {MAX_LEVELS} resolutions"
     if reason is not None and any(v is None for v in comps.values()):
-        whole = bool(history) and history[-1]["estimated_on"] == res.time_samples
-        last_modes = history[-1]["modes"] if whole else None  # not a subset's estimate
+        # the components an early stop left out, at the same resolution (the time samples
+        # may double: those are checked too)
         previous = _coarser_modes(history, res.modes)
-        res, means, comps, rcond, _ = cert.estimate(res, fixed, early=False,
-                                                    previous=previous)
-        if last_modes is not None and comps["modes"] is not None:
-            comps["modes"] = max(comps["modes"], last_modes)
-        reason = _not_dissipative(cert, res, res.time_samples) or reason
+        res, means, comps, rcond = cert.estimate(res, fixed, early=False, previous=previous)
+        lossless = _not_dissipative(cert, res)
+        if lossless is not None:
+            reason = f"{lossless}; and {reason}"
     if reason is not None:
         reason = f"{reason} (best at modes {res.modes}, panels {res.panels}, " \
                  f"time samples {res.time_samples})"
@@ -392,31 +358,6 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
                         history=tuple({k: v for k, v in e.items() if k != "means"}
                                       for e in history))
     return _result(gait, model, cert.level(res), res, means, accuracy, start)
-
-
-def _offer(cert: _Certifier, res: Resolution, comps: dict[str, float | None], used: int,
-           levels: int, gait: Gait, model: str, start: float,
-           provisional: Callable[[SwimResult], None]) -> bool:
-    """Call ``provisional`` with the result at ``res`` on all its samples (a level judged on
-    fewer has the rest solved and its modes change made on all of them first), unless it is
-    then beyond :data:`PROVISIONAL_TOLERANCE` or not dissipative; whether it was called."""
-    level = cert.level(res)
-    n = res.time_samples
-    comps = dict(comps)
-    if used < n:
-        speed, _ = cert.sample_scale(level, n)
-        comps["modes"] = cert.modes_change(level, n, speed)
-    if comps["modes"] is not None and comps["modes"] > PROVISIONAL_TOLERANCE:
-        return False
-    if _not_dissipative(cert, res, n) is not None:
-        return False
-    unknown = [k for k, v in comps.items() if v is None]
-    note = (f"provisional, refining to {cert.tol:g}"
-            + (f" ({', '.join(unknown)} not yet estimated)" if unknown else ""))
-    accuracy = Accuracy(cert.tol, comps["modes"], comps["panels"], comps["time"],
-                        levels=levels, adaptive=True, reason=note)
-    provisional(_result(gait, model, level, res, level.means(n, 0, None), accuracy, start))
-    return True
 
 
 def _result(gait: Gait, model: str, level: _Level, res: Resolution, means: PeriodMeans,

@@ -22,8 +22,9 @@ from .workers import map_in_threads
 
 __all__ = ["SbtSolver"]
 
-#: Upper bound on the elements of one temporary kernel block: memory stays bounded and the
-#: block stays cache-sized (2^18 was 12 % faster than 2^21 serially, and scales better on 2 cores).
+#: Elements of one temporary kernel block (rows of whole panels, at least one panel: up to
+#: 7·Q·12 elements, 0.5 M at the 6000-node bound): memory stays bounded and the block stays
+#: cache-sized (2^18 was 12 % faster than 2^21 serially, and scales better on 2 cores).
 _BLOCK_ELEMENTS = 1 << 18
 #: Below this ``Q² M`` a system is assembled in one thread (threads cost more than they gain).
 _THREADED_WORK = 1 << 22
