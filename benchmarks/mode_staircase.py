@@ -19,27 +19,38 @@ import math
 import numpy as np
 
 from superhelix_ros.blas import use_one_blas_thread
-from superhelix_ros.model import Gait, Resolution, make_solver, preset
+from superhelix_ros.model import Gait, Resolution, SuperhelixError, make_solver, preset
 from superhelix_ros.model.swimming import PERIOD, period_means, signals_of
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--species", default="tenebrio_molitor")
-    parser.add_argument("--chirality", default="opposite")
+    parser = argparse.ArgumentParser(
+        description="The error of U~ and eta against the Legendre modes M, in units of pi w "
+                    "(w minor waves on the body), from one factorisation and its leading blocks.")
+    parser.add_argument("--species", default="tenebrio_molitor",
+                        help="preset (default %(default)s)")
+    parser.add_argument("--chirality", default="opposite", help="same or opposite")
     for name in ("R", "K", "r", "N", "a"):
-        parser.add_argument(f"--{name}", type=float, help="a free gait instead of the preset")
-    parser.add_argument("--samples", type=int, default=4, help="time samples per period")
-    parser.add_argument("--top", type=float, default=5.0, help="reference modes in units of πw")
-    parser.add_argument("--rows", type=int, default=30)
+        parser.add_argument(f"--{name}", type=float,
+                            help="a free gait instead of the preset (the others as in the core)")
+    parser.add_argument("--samples", type=int, default=4, help="time samples per period, 1-64")
+    parser.add_argument("--top", type=float, default=5.0,
+                        help="reference modes in units of pi w, 1.5-20 (at most 1500 modes)")
+    parser.add_argument("--rows", type=int, default=30, help="truncations printed, 2-200")
     opts = parser.parse_args()
+    for name, low, high in (("samples", 1, 64), ("top", 1.5, 20), ("rows", 2, 200)):
+        if not low <= getattr(opts, name) <= high:
+            parser.error(f"--{name} {getattr(opts, name)} is out of range: allowed {low} to {high}")
     use_one_blas_thread()
     fields = {k: getattr(opts, k) for k in ("R", "K", "r", "N", "a")}
-    if any(v is not None for v in fields.values()):
-        gait = Gait.from_fields(opts.chirality, c=0.0, **{k: v for k, v in fields.items()
-                                                            if v is not None})
-    else:
-        gait = preset(opts.species, opts.chirality).replace(c=0.0)
+    try:
+        if any(v is not None for v in fields.values()):
+            gait = Gait.from_fields(opts.chirality, c=0.0, **{k: v for k, v in fields.items()
+                                                                if v is not None})
+        else:
+            gait = preset(opts.species, opts.chirality).replace(c=0.0)
+    except SuperhelixError as err:
+        parser.error(str(err))
     band = math.pi * gait.minor_waves
     top = min(1500, math.ceil(opts.top * band))
     panels = max(math.ceil(gait.minor_waves), math.ceil(2.5 * top / 12))
@@ -53,10 +64,14 @@ def main() -> None:
     print(f"w = {gait.minor_waves:.2f} minor waves, pi w = {band:.1f} modes, steepness "
           f"r R^2 K = {gait.steepness:.2f}; reference {top} modes on {solver.disc.size} nodes")
     print(f"{'M':>5s} {'M/(pi w)':>9s} {'U~ rel. error':>14s} {'eta rel. error':>15s}")
+    def error(value: float, exact: float) -> float:
+        return abs(value - exact) / abs(exact) if exact else abs(value - exact)
+
     for m, mean in sorted(zip([top, *ms], means, strict=True))[:-1]:
-        print(f"{m:5d} {m / band:9.2f} {abs(mean.U_tilde / ref.U_tilde - 1):14.1e} "
-              f"{abs(mean.eta / ref.eta - 1):15.1e}")
-    print("(errors are against the reference, whose own modes error is not included)")
+        print(f"{m:5d} {m / band:9.2f} {error(mean.U_tilde, ref.U_tilde):14.1e} "
+              f"{error(mean.eta, ref.eta):15.1e}")
+    print("(errors are against the reference, whose own modes error is not included; "
+          "absolute where the reference value is 0)")
 
 
 if __name__ == "__main__":
