@@ -5,6 +5,9 @@ study: figures are printed, nothing asserted; docs/model.md §3.7, "The modes co
     python benchmarks/mode_staircase.py [--species tenebrio_molitor] [--chirality opposite]
                                         [--R R --K K --r r --N N --a a] [--samples 4]
 
+The gait is built as ``superhelix simulate`` builds it (``gait_from``): ``--R …`` override a
+preset, or without ``--species`` give a whole gait; with neither, Tenebrio (opposite).
+
 The reference is the finest system (``--top`` × πw modes, 2.5 nodes per mode, ``--samples`` time
 samples); each row is its leading block truncated to M modes on the same nodes, so only the
 modes change. The error drops in steps near M = πw, 2πw, 3πw, …: the k-th harmonic of the minor
@@ -19,7 +22,7 @@ import math
 import numpy as np
 
 from superhelix_ros.blas import use_one_blas_thread
-from superhelix_ros.model import Gait, Resolution, SuperhelixError, make_solver, preset
+from superhelix_ros.model import Resolution, SuperhelixError, gait_from, make_solver
 from superhelix_ros.model.swimming import PERIOD, period_means, signals_of
 
 
@@ -27,12 +30,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description="The error of U~ and eta against the Legendre modes M, in units of pi w "
                     "(w minor waves on the body), from one factorisation and its leading blocks.")
-    parser.add_argument("--species", default="tenebrio_molitor",
-                        help="preset (default %(default)s)")
+    parser.add_argument("--species", help="preset (default tenebrio_molitor unless --R … "
+                                          "give a whole gait)")
     parser.add_argument("--chirality", default="opposite", help="same or opposite")
     for name in ("R", "K", "r", "N", "a"):
         parser.add_argument(f"--{name}", type=float,
-                            help="a free gait instead of the preset (the others as in the core)")
+                            help="overrides the preset, or without --species a whole gait")
     parser.add_argument("--samples", type=int, default=4, help="time samples per period, 1-64")
     parser.add_argument("--top", type=float, default=5.0,
                         help="reference modes in units of pi w, 1.5-20 (at most 1500 modes)")
@@ -42,13 +45,11 @@ def main() -> None:
         if not low <= getattr(opts, name) <= high:
             parser.error(f"--{name} {getattr(opts, name)} is out of range: allowed {low} to {high}")
     use_one_blas_thread()
-    fields = {k: getattr(opts, k) for k in ("R", "K", "r", "N", "a")}
+    fields = {k: getattr(opts, k) for k in ("R", "K", "r", "N", "a")
+              if getattr(opts, k) is not None}
+    species = opts.species or (None if fields else "tenebrio_molitor")
     try:
-        if any(v is not None for v in fields.values()):
-            gait = Gait.from_fields(opts.chirality, c=0.0, **{k: v for k, v in fields.items()
-                                                                if v is not None})
-        else:
-            gait = preset(opts.species, opts.chirality).replace(c=0.0)
+        gait = gait_from(species, opts.chirality, c=0.0, **fields)  # the c = 0 frame
     except SuperhelixError as err:
         parser.error(str(err))
     band = math.pi * gait.minor_waves

@@ -139,7 +139,7 @@ def test_the_modes_converge_in_steps_at_multiples_of_pi_w():
     """docs/model.md §3.7: the k-th harmonic of the minor wave is resolved once M exceeds kπw,
     so the error drops across M = 2πw and stays on a plateau until the next step."""
     gait = Gait.from_fields("opposite", R=8.0, K=0.16, r=0.25, N=3.0, a=0.28, c=0.0)
-    band = math.pi * gait.minor_waves  # 95.8 modes
+    band = math.pi * gait.minor_waves  # 95.7 modes
     top = math.ceil(4 * band)
     below, above, plateau = (round(f * band) for f in (1.8, 2.2, 2.9))
     solver = make_solver(gait, resolution=Resolution(top, math.ceil(2.5 * top / 12)))
