@@ -35,7 +35,7 @@ from msg_adapters.stamps import from_time  # noqa: E402
 from msg_adapters.state import odometry, pose_stamped, twist_stamped  # noqa: E402
 from superhelix_ros.bag import BagWriter, open_bag  # noqa: E402
 from superhelix_ros.bag.analysis import load, plot, summarize  # noqa: E402
-from superhelix_ros.blas import use_one_blas_thread  # noqa: E402
+from superhelix_ros.compute_policy import use_compute_policy  # noqa: E402
 from superhelix_ros.ros.player import BagPlayer  # noqa: E402
 from superhelix_ros.ros.qos import CLOUD_QOS, STATE_QOS, profile_dict  # noqa: E402
 from superhelix_ros.runtime import Simulation, defaults, prepare, validate  # noqa: E402
@@ -180,7 +180,7 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--record-seconds", type=float, default=10.0)
     opts = parser.parse_args()
-    use_one_blas_thread()
+    use_compute_policy()
     with tempfile.TemporaryDirectory() as tmp:
         bench_write_and_analyse(opts.minutes, Path(tmp))
         bench_replay(Path(tmp))

@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np  # noqa: E402
 
-from superhelix_ros.blas import use_one_blas_thread  # noqa: E402
+from superhelix_ros.compute_policy import use_compute_policy  # noqa: E402
 from superhelix_ros.model import Scales, preset, swim  # noqa: E402
 from superhelix_ros.model.interaction import CoupledMotion, SwimmerStart  # noqa: E402
 from superhelix_ros.model.kinematics import Pose  # noqa: E402
@@ -83,7 +83,7 @@ def main() -> None:
     parser.add_argument("--counts", type=int, nargs="+", default=[1, 2, 4, 8])
     parser.add_argument("--steps-per-period", type=int, default=8)
     args = parser.parse_args()
-    use_one_blas_thread()
+    use_compute_policy()
     free(args.species, args.steps_per_period)
     for count in args.counts:
         for coupling in ("step", "stage"):

@@ -39,7 +39,7 @@ from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from sensor_msgs.msg import MagneticField, PointCloud2  # noqa: E402
 from support.monitor import TopicMonitor  # noqa: E402
 
-from superhelix_ros.blas import use_one_blas_thread  # noqa: E402
+from superhelix_ros.compute_policy import use_compute_policy  # noqa: E402
 from superhelix_ros.ros.qos import CLOUD_QOS, STATE_QOS  # noqa: E402
 
 
@@ -179,7 +179,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--species", nargs="+", default=["culicoides_melleus", "tenebrio_molitor"])
     opts = parser.parse_args()
-    use_one_blas_thread()
+    use_compute_policy()
     for species in opts.species:
         run(species, opts.seconds)
 

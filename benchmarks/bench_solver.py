@@ -30,7 +30,7 @@ import time
 
 from threadpoolctl import threadpool_info
 
-from superhelix_ros.blas import use_one_blas_thread
+from superhelix_ros.compute_policy import use_compute_policy
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CASES = [("culicoides_melleus", "same"), ("culicoides_melleus", "opposite"),
@@ -131,7 +131,7 @@ def main() -> None:
     parser.add_argument("--no-table", action="store_true")
     parser.add_argument("--no-steps", action="store_true")
     args = parser.parse_args()
-    use_one_blas_thread()
+    use_compute_policy()
     threads = sorted({p["num_threads"] for p in threadpool_info()})
     print(f"BLAS threads {threads}, {os.cpu_count()} cores, best of {args.repeat} runs")
     whole_processes(args.repeat)

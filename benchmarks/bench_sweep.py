@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from superhelix_ros.blas import use_one_blas_thread
+from superhelix_ros.compute_policy import use_compute_policy
 from superhelix_ros.studies import ResultStore, expand, parse_axis, run_sweep
 
 
@@ -25,7 +25,7 @@ def main() -> None:
     parser.add_argument("--tol", type=float, default=1e-4)
     parser.add_argument("--local-only", action="store_true", help="skip the serial run")
     opts = parser.parse_args()
-    use_one_blas_thread()
+    use_compute_policy()
     points = expand([parse_axis(f"R={opts.R}"), parse_axis(f"r={opts.r}")],
                     {"K": 0.16, "a": 0.28, "N": 3.0}, chiralities=("same", "opposite"))
     times = {}

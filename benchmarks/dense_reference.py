@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from superhelix_ros.blas import use_one_blas_thread
+from superhelix_ros.compute_policy import use_compute_policy
 from superhelix_ros.model import preset
 from superhelix_ros.model.filament import Snapshot, rigid_modes
 from superhelix_ros.model.quadrature import Discretisation, legendre_table
@@ -84,7 +84,7 @@ def main() -> None:
     start = time.perf_counter()
     name, chi, modes = sys.argv[1], sys.argv[2], int(sys.argv[3])
     npm = float(sys.argv[4]) if len(sys.argv) > 4 else 3.5
-    use_one_blas_thread()
+    use_compute_policy()
     gait = preset(name, chi)
     panels = max(6, math.ceil(gait.minor_waves), math.ceil(npm * modes / 12))
     solver = DenseSolver(gait.replace(c=0.0).superhelix, Resolution(modes, panels))  # c = 0 frame

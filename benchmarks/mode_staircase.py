@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from superhelix_ros.blas import use_one_blas_thread
+from superhelix_ros.compute_policy import use_compute_policy
 from superhelix_ros.model import Resolution, SuperhelixError, gait_from, make_solver
 from superhelix_ros.model.swimming import PERIOD, period_means, signals_of
 
@@ -44,7 +44,7 @@ def main() -> None:
     for name, low, high in (("samples", 1, 64), ("top", 1.5, 20), ("rows", 2, 200)):
         if not low <= getattr(opts, name) <= high:
             parser.error(f"--{name} {getattr(opts, name)} is out of range: allowed {low} to {high}")
-    use_one_blas_thread()
+    use_compute_policy()
     fields = {k: getattr(opts, k) for k in ("R", "K", "r", "N", "a")
               if getattr(opts, k) is not None}
     species = opts.species or (None if fields else "tenebrio_molitor")

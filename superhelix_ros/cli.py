@@ -874,14 +874,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (2 on bad input, 1 when sweep points failed)."""
-    from .blas import use_one_blas_thread
+    from .compute_policy import use_compute_policy
 
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in DELEGATED:
         return delegate(argv[0], argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
-    use_one_blas_thread()
+    use_compute_policy()
     try:
         return args.func(args)
     except SuperhelixError as exc:

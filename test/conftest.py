@@ -13,12 +13,12 @@ import sys  # noqa: E402
 
 import pytest  # noqa: E402
 
-from superhelix_ros.blas import use_one_blas_thread  # noqa: E402
+from superhelix_ros.compute_policy import use_compute_policy  # noqa: E402
 from superhelix_ros.model import Gait, preset  # noqa: E402
 
 # as the entry points do: one BLAS thread, and worker threads (gait solver, executors) that
 # yield the GIL often (swimmer_node's main)
-use_one_blas_thread()
+use_compute_policy()
 sys.setswitchinterval(5e-4)
 
 

@@ -110,10 +110,10 @@ def test_one_blas_thread_reaches_a_blas_loaded_afterwards():
     # scipy loads its own OpenBLAS on first import; threadpoolctl alone limits only the loaded
     # ones (scipy's ran two threads under the policy before)
     code = (
-        "from superhelix_ros.blas import use_one_blas_thread\n"
+        "from superhelix_ros.compute_policy import use_compute_policy\n"
         "import sys\n"
         "assert 'scipy' not in sys.modules\n"
-        "use_one_blas_thread()\n"
+        "use_compute_policy()\n"
         "import scipy.linalg\n"
         "from threadpoolctl import threadpool_info\n"
         "info = threadpool_info()\n"
@@ -125,3 +125,23 @@ def test_one_blas_thread_reaches_a_blas_loaded_afterwards():
                          timeout=120, env=env)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_the_compute_policy_keeps_numpy_arrays_off_huge_pages_here_and_in_children():
+    # numpy's huge-page advice stalls the first touch of large arrays on kernels that compact
+    # memory synchronously (superhelix_ros.compute_policy)
+    code = (
+        "from superhelix_ros.compute_policy import use_compute_policy\n"
+        "import os, subprocess, sys\n"
+        "from numpy._core.multiarray import _set_madvise_hugepage as advise\n"
+        "assert advise(True) is True\n"
+        "use_compute_policy()\n"
+        "assert advise(False) is False\n"
+        "child = 'from numpy._core.multiarray import _set_madvise_hugepage as a; print(a(0))'\n"
+        "print(subprocess.run([sys.executable, '-c', child], capture_output=True, text=True,"
+        " check=True).stdout.strip())\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"

@@ -2,8 +2,9 @@
 
 The assembly is numpy work that releases the GIL (kernel arrays and matrix products), so its
 independent blocks run on the cores at once, each with one BLAS thread. Threads are used only
-under the one-BLAS-thread policy of :mod:`superhelix_ros.blas` (every entry point sets it): a
-program that leaves BLAS threaded gets its parallelism from BLAS, and this stays serial. Only
+under the one-BLAS-thread policy of :mod:`superhelix_ros.compute_policy` (every entry point
+sets it): a program that leaves BLAS threaded gets its parallelism from BLAS, and this stays
+serial. Only
 numpy work is put on threads: scipy's LU solves on one factorisation from two threads
 corrupted the heap here (``malloc(): invalid size``, scipy 1.17). Processes that leave the
 cores to something else set one thread: ``superhelix sweep`` workers (one process per core)
@@ -92,7 +93,7 @@ def _blas_single_threaded() -> bool:
     scipy's: the solver imports both) runs one thread per call. Concurrent calls into an
     OpenBLAS that runs its own threads corrupt its memory (seen here: ``malloc(): invalid
     size``), so the pool is used only under the one-thread policy of
-    :mod:`superhelix_ros.blas`."""
+    :mod:`superhelix_ros.compute_policy`."""
     global _blas
     try:
         if _blas is None:

@@ -385,7 +385,7 @@ def _check_params_files(argv: list[str], node: str = "swimmer") -> None:
 def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> int:
     """Entry point of ``swimmer_node``: run until SIGINT/SIGTERM (or --duration), exit 0;
     a configuration error prints one line and exits 2. ``stop``: see :func:`.process.run`."""
-    from ..blas import use_one_blas_thread
+    from ..compute_policy import use_compute_policy
     from ..model.workers import set_solver_threads
 
     opts, argv = parse_args(_parser(), argv)
@@ -394,7 +394,7 @@ def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> 
     except ConfigError as err:
         print(f"swimmer_node: error: {err}", file=sys.stderr)
         return 2
-    use_one_blas_thread()
+    use_compute_policy()
     set_solver_threads(1)  # a gait being prepared leaves the other core to the stepping loop
     sys.setswitchinterval(5e-4)  # the solver thread must not hold the GIL for long
     overrides = [] if opts.bag is None else [Parameter("bag_path", value=opts.bag)]

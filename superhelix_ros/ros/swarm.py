@@ -553,11 +553,11 @@ def _parser() -> OneLineParser:
 def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> int:
     """Entry point of ``swarm_node``: run until SIGINT/SIGTERM (or --duration), exit 0; a bad
     layout exits 2 with one line."""
-    from ..blas import use_one_blas_thread
+    from ..compute_policy import use_compute_policy
     from ..model.workers import set_solver_threads
 
     opts, argv = parse_args(_parser(), argv)
-    use_one_blas_thread()
+    use_compute_policy()
     set_solver_threads(1)  # a layout being prepared leaves the other core to the stepping loop
     return run("swarm_node", argv, SwarmNode, opts.duration, stop=stop)
 

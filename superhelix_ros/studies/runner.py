@@ -34,7 +34,7 @@ def _worker_start(pids) -> None:
     """Worker initialiser: one BLAS thread; Ctrl-C is left to the parent (which keeps the
     finished rows and stops the workers); the worker's pid is reported to the parent; and on
     Linux the worker gets SIGTERM when the parent dies (no orphans after a kill -9)."""
-    from ..blas import use_one_blas_thread
+    from ..compute_policy import use_compute_policy
     from ..model.workers import set_solver_threads
 
     parent = os.getppid()
@@ -46,7 +46,7 @@ def _worker_start(pids) -> None:
         pass
     if os.getppid() != parent:  # the parent died before the signal was armed
         os._exit(0)
-    use_one_blas_thread()
+    use_compute_policy()
     set_solver_threads(1)  # one worker process per core already
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     pids.put(os.getpid())
