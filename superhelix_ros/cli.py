@@ -3,7 +3,9 @@
 Commands: simulate, table, resistance (the physics core); sweep, figures (parametric studies);
 analyze, bag repair (bags); replay, record (over a ROS graph). Bad input (a gait out of range,
 an unknown species, an unresolvable resolution, a malformed bag) is one line on stderr with
-exit status 2, never a traceback; warnings go to stderr as ``superhelix: warning: ...``.
+exit status 2, never a traceback; warnings go to stderr as ``superhelix: warning: ...``. A
+result that is printed but not converged (simulate, sweep) or not physical (resistance) exits
+with status 1.
 """
 
 from __future__ import annotations
@@ -192,7 +194,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if not acc.converged:
             print(f"superhelix: warning: not converged to {acc.tolerance:g}: {acc.summary()}",
                   file=sys.stderr)
-        return 0
+        return 0 if acc.converged else 1
     chir = gait.chirality.label
     if species:
         print(f"species      {species} ({chir} chirality)")
@@ -218,7 +220,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"<U_z>        {result.Uz_mean:+.5g}  ({result.direction} the wave)")
     ub = result.Ub_mean
     print(f"<U_b> (body) ({ub[0]:+.5g}, {ub[1]:+.5g}, {ub[2]:+.5g})")
-    print(f"eta          {result.eta * 100:.4g} %")
+    if result.power_mean > 0:
+        print(f"eta          {result.eta * 100:.4g} %")
+    else:
+        print(f"eta          none: the mean power <P> = {result.power_mean:.4g} is not positive "
+              "(the discretised operator is not dissipative)")
     if motion is not None:
         m = motion.U_mean
         x = motion.end.x
@@ -244,11 +250,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                               for k in ("modes", "panels", "time"))
             print(f"  level      M {r['modes']:4d}  panels {r['panels']:4d}  time samples "
                   f"{r['time_samples']:3d}:  {parts}  (rcond {level['rcond']:.1e})")
-    if not acc.converged:
-        print(f"superhelix: warning: not converged to {acc.tolerance:g}: {acc.summary()}",
-              file=sys.stderr)
     print(f"wall time    {result.wall_time:.3f} s")
-    return 0
+    if not acc.converged:  # the reason is on the accuracy line above
+        print(f"superhelix: warning: not converged to {acc.tolerance:g} (error estimate "
+              f"{acc.estimate:.1e}; the reason is on the accuracy line)", file=sys.stderr)
+    return 0 if acc.converged else 1
 
 
 def table_row(case: tuple[str, str], model: str = "sbt", tol: float = TOLERANCE
@@ -421,8 +427,8 @@ def cmd_table(args: argparse.Namespace) -> int:
     print(f"model {args.model}; U in units of c_m; 'pub': the paper's values (2 digits), 'conv':"
           " the converged reference (docs/model.md §6)")
     head = (f"{'species':20s} {'chir':8s} {'modes':>5s} {'U~':>8s} {'<U_z>':>9s} {'eta %':>7s}"
-            f" {'V meas':>6s} {'U~ pub':>7s} {'dU':>7s} {'eta pub':>7s} {'deta':>7s}"
-            f" {'U~ conv':>7s} {'dU':>8s} {'error':>7s}")
+            f" {'V meas':>6s} {'U~ pub':>7s} {'dU pub':>7s} {'eta pub':>7s} {'deta':>7s}"
+            f" {'U~ conv':>7s} {'dU conv':>8s} {'error':>7s}")
     print(head)
     print("-" * len(head))
     for row in rows:
@@ -753,7 +759,14 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``superhelix``."""
     parser = OneLineParser(prog="superhelix", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True)
-    sim = sub.add_parser("simulate", help="mean swimming of one gait")
+    sim = sub.add_parser(
+        "simulate", help="mean swimming of one gait",
+        description="Mean swimming of one gait: the mean lab velocity <U>, its size U~ (units "
+        "of the minor wave speed c_m), the efficiency eta = xi_par L U~^2 / <P> (a fraction "
+        "of the power spent), certified to --tol by refining modes, panels and time samples "
+        "(docs/model.md §3-4). A species preset (--species) gets the 2-D -> 3-D minor "
+        "wavelength correction; --R --K --r --c --N --a override it or, without --species, "
+        "give a whole gait. Exit 1 when the result is not converged.")
     _add_gait_arguments(sim)
     loads = _add_load_arguments(sim, "with a load the motion is run for --periods and its "
                                      "mean reported")
@@ -766,8 +779,17 @@ def build_parser() -> argparse.ArgumentParser:
                      help="solves per period, fixed (default: adaptive from 4)")
     sim.add_argument("--convergence", action="store_true",
                      help="also print every resolution tried and its error components")
-    for p in (sim, sub.add_parser("table", help="all species, both chiralities")):
-        p.add_argument("--model", choices=("sbt", "rft"), default="sbt")
+    table = sub.add_parser(
+        "table", help="all species, both chiralities",
+        description="The species table: every preset in both chiralities, certified, beside "
+        "the paper's values (V meas: the measured sperm speed over the minor wave speed c_m; "
+        "U~ pub, eta pub: the paper's, to its 2 digits, and dU pub, deta: our difference from "
+        "them; U~ conv, dU conv: the converged reference of docs/model.md §6 and our "
+        "difference; error: the certified error estimate).")
+    for p in (sim, table):
+        p.add_argument("--model", choices=("sbt", "rft"), default="sbt",
+                       help="sbt: Johnson's slender body theory (default); rft: resistive "
+                            "force theory")
         p.add_argument("--tol", type=float, default=TOLERANCE,
                        help=f"relative tolerance of U~ and eta, 1e-12 to 0.5 (default "
                        f"{TOLERANCE:g})")
@@ -778,15 +800,23 @@ def build_parser() -> argparse.ArgumentParser:
                          "the fluid about the body origin; columns: U, W; mu = 1) of a rigid "
                          "helix (--turns --pitch-angle --eps) or of a gait frozen at the phase "
                          "--t (--species, or --R --K --r --N --a; with its head).")
-    res.add_argument("--turns", type=float, help="rigid helix: turns")
-    res.add_argument("--pitch-angle", type=float, help="rigid helix: degrees")
-    res.add_argument("--eps", type=float, help="rigid helix: a_max / L")
+    res.add_argument("--turns", type=float, help="rigid helix: turns (no default)")
+    res.add_argument("--pitch-angle", type=float, help="rigid helix: degrees (no default)")
+    res.add_argument("--eps", type=float, help="rigid helix: slenderness a_max / L (no "
+                     "default)")
     _add_gait_arguments(res)
     res.add_argument("--t", type=float, help="gait: the phase (default 0)")
-    res.add_argument("--modes", type=int)
-    res.add_argument("--model", choices=("sbt", "rft"), default="sbt")
-    res.add_argument("--json", action="store_true")
-    ana = sub.add_parser("analyze", help="durations, counts and mean velocities of a bag")
+    res.add_argument("--modes", type=int, help="Legendre modes (default: the first guess of "
+                     "docs/model.md §3; the change at 0.85x is printed as the estimate)")
+    res.add_argument("--model", choices=("sbt", "rft"), default="sbt",
+                     help="sbt (default) or rft")
+    res.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    ana = sub.add_parser(
+        "analyze", help="durations, counts and mean velocities of a bag",
+        description="Read a bag of the swimmer node (an MCAP file or a rosbag2 directory): "
+        "topics, message counts, the span, the mean lab and body velocities with how "
+        "accurately the recording determines them, and optionally a figure (trajectory, "
+        "velocity, last flagellum).")
     ana.add_argument("bag", help="MCAP file or rosbag2 bag directory")
     ana.add_argument("--plot", metavar="PNG", help="write trajectory/velocity/flagellum figure")
     ana.add_argument("--json", action="store_true", help="one JSON object on stdout")
@@ -838,23 +868,35 @@ def build_parser() -> argparse.ArgumentParser:
     _add_load_arguments(inter, "the same load on every side-by-side swimmer (with --config: "
                                "each swimmer's load: in the file)")
     inter.set_defaults(func=cmd_interact)
-    swp = sub.add_parser("sweep", help="resumable grid of gaits into a CSV file")
+    swp = sub.add_parser(
+        "sweep", help="resumable grid of gaits into a CSV file",
+        description="Every point of a grid of gaits, certified to --tol, one CSV row each "
+        "(U~, <U_z>, eta, error_estimate, converged, status). A rerun with the same --out "
+        "computes only the missing points. Exit 1 when a point failed or did not converge.")
     swp.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:COUNT",
-                     help="a gridded parameter (R K r c N a eps), or NAME=V1,V2,...")
+                     help="a gridded parameter (R K r c N a eps), or NAME=V1,V2,...; repeat "
+                          "for more axes")
     swp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                     help="a fixed parameter")
+                     help="a fixed parameter; repeat for more")
     swp.add_argument("--species", help="preset for the fields not gridded or set")
-    swp.add_argument("--chirality", default="same", help="same, opposite or both")
-    swp.add_argument("--model", default="sbt", help="sbt, rft or sbt,rft")
-    swp.add_argument("--out", default="sweep.csv", help="results file (resumable)")
+    swp.add_argument("--chirality", default="same",
+                     help="same, opposite or both (default same)")
+    swp.add_argument("--model", default="sbt", help="sbt, rft or sbt,rft (default sbt)")
+    swp.add_argument("--out", default="sweep.csv",
+                     help="results file, resumable (default sweep.csv)")
     swp.add_argument("--tol", type=float, default=TOLERANCE,
                      help=f"relative tolerance of U~ and eta per row, 1e-12 to 0.5 (default "
                      f"{TOLERANCE:g})")
     swp.add_argument("--retry-failed", action="store_true", help="recompute failed rows")
-    fig = sub.add_parser("figures", help="the paper's figures (PNG) and their data (CSV)")
-    fig.add_argument("--out", default="figures", help="directory")
+    fig = sub.add_parser(
+        "figures", help="the paper's figures (PNG) and their data (CSV)",
+        description="The paper's figures and a few more (docs/model.md §5-6, §8-9), each "
+        "NAME.png with its data NAME.csv; the sweeps behind them are resumable.")
+    fig.add_argument("--out", default="figures", help="directory (default figures)")
     fig.add_argument("--reduced", action="store_true", help="coarse grids (a quick check)")
-    fig.add_argument("--only", nargs="+", metavar="NAME", help="some figures only")
+    fig.add_argument("--only", nargs="+", metavar="NAME",
+                     help="some figures only, e.g. species rr_maps (an unknown name is "
+                          "refused with the list of all)")
     for p in (swp, fig):
         p.add_argument("--workers", type=int, help=f"local processes, 1 to {MAX_WORKERS} "
                                                     "(default: all cores; 1: serial)")
@@ -864,10 +906,12 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (exe, text) in DELEGATED.items():
         sub.add_parser(name, help=f"{text} (superhelix {name} --help; same as {exe})",
                        add_help=False)
-    sub.add_parser("parameters", help="the swimmer node's parameters as a Markdown table"
+    sub.add_parser("parameters", help="the swimmer node's parameters as a Markdown table",
+                   description="Every ROS parameter of swimmer_node: name, type, default, "
+                   "allowed range and meaning, as a Markdown table (docs/ros.md)."
                    ).set_defaults(func=cmd_parameters)
     sim.set_defaults(func=cmd_simulate)
-    sub.choices["table"].set_defaults(func=cmd_table)
+    table.set_defaults(func=cmd_table)
     res.set_defaults(func=cmd_resistance)
     return parser
 
@@ -879,11 +923,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in DELEGATED:
         return delegate(argv[0], argv[1:])
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    use_compute_policy()
     try:
-        return args.func(args)
+        args = build_parser().parse_args(argv)
+        use_compute_policy()
+        status = args.func(args)
+        sys.stdout.flush()  # a reader gone away is met here, not in the interpreter's exit
+        return status
+    except BrokenPipeError:  # the reader went away (``| head``): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so that the exit's flush does not fail again
+        return 1
     except SuperhelixError as exc:
         print(f"superhelix: error: {exc}", file=sys.stderr)
         return 2

@@ -228,7 +228,7 @@ def test_too_few_modes_to_truncate_are_never_reported_as_exact(capsys):
     code, out, err = run_cli(capsys, "simulate", "--species", "lygaeus", "--modes", "2",
                              "--json")
     rec = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
-    assert code == 0 and rec["converged"] is False and rec["error_estimate"] is None
+    assert code == 1 and rec["converged"] is False and rec["error_estimate"] is None
     assert rec["accuracy"]["components"]["modes"] is None  # infinite: nothing bounds it
     assert "not converged" in err
 
@@ -242,3 +242,36 @@ def test_argparse_errors_are_one_line_naming_the_help_to_read():
         assert out.returncode == 2 and len(lines) == 1, (args, out.stderr)
         assert lines[0].startswith("superhelix: error: ") and words in lines[0]
         assert "--help)" in lines[0] and "usage:" not in out.stderr
+
+
+def test_a_filament_beyond_slender_body_theory_is_said_once_and_has_no_efficiency(capsys):
+    # eps = 0.031 puts the first guess (127 modes) far beyond the definiteness limit (11):
+    # the operator is not dissipative, the power negative, and an efficiency meaningless
+    code, out, err = run_cli(capsys, "simulate", "--species", "culicoides_melleus", "--a", "5")
+    assert code == 1
+    assert out.count("not dissipative at") == 1 and "; and" not in out
+    assert "eta          none: the mean power <P> = -" in out
+    assert err.count("\n") == 1 and "not converged to 0.0001" in err
+
+
+def test_a_reader_that_goes_away_ends_the_output_without_a_traceback():
+    proc = subprocess.Popen([sys.executable, "-m", "superhelix_ros", "parameters"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # as `| head` does, before the command has written
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 1
+    assert err == ""
+
+
+def test_a_progress_bar_off_a_terminal_writes_only_its_finished_line():
+    import io
+
+    from superhelix_ros.progress import ProgressBar
+
+    stream = io.StringIO()
+    bar = ProgressBar(4, stream=stream, interval=0.0)
+    for done in range(5):
+        bar.update(done, f"case {done}")
+    bar.close()
+    assert stream.getvalue().count("\n") == 1 and "\r" not in stream.getvalue()
+    assert stream.getvalue().startswith("[" + "#" * 30 + "] 100.0%")

@@ -244,6 +244,9 @@ def _refined(res: Resolution, direction: str, minor_waves: float, excess: float,
     return replace(res, time_samples=2 * res.time_samples)
 
 
+_NOT_DISSIPATIVE = "the discretised operator is not dissipative"
+
+
 def _not_dissipative(cert: _Certifier, res: Resolution) -> str | None:
     """Why the solves at ``res`` cannot be trusted (one that is not dissipative: a resistance
     matrix that is not positive definite or a negative power), or None."""
@@ -251,9 +254,9 @@ def _not_dissipative(cert: _Certifier, res: Resolution) -> str | None:
     lossless = sum(not s[0].dissipative for s in sols)
     if not lossless:
         return None
-    return (f"the discretised operator is not dissipative at {lossless} of {len(sols)} "
-            "instants (a resistance matrix that is not positive definite or a negative "
-            f"power): at eps = {cert.gait.epsilon:.3g}, "
+    return (f"{_NOT_DISSIPATIVE} at {lossless} of {len(sols)} instants (a resistance "
+            "matrix that is not positive definite or a negative power): at eps = "
+            f"{cert.gait.epsilon:.3g}, "
             + (f"{res.modes} modes are beyond the definiteness limit {cert.limit} and slender "
                "body theory does not describe this filament" if res.modes > cert.limit else
                f"{res.modes} modes on {res.panels} panels are too coarse for it"))
@@ -348,8 +351,9 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
         previous = _coarser_modes(history, res.modes)
         res, means, comps, rcond = cert.estimate(res, fixed, early=False, previous=previous)
         lossless = _not_dissipative(cert, res)
-        if lossless is not None:
-            reason = f"{lossless}; and {reason}"
+        if lossless is not None:  # replaces the loop's count on fewer samples, if that was it
+            reason = (lossless if reason.startswith(_NOT_DISSIPATIVE)
+                      else f"{lossless}; and {reason}")
     if reason is not None:
         reason = f"{reason} (best at modes {res.modes}, panels {res.panels}, " \
                  f"time samples {res.time_samples})"

@@ -227,7 +227,15 @@ class SwarmNode(Node):
         self.step_lock = threading.Lock()
         self.paused = False
         self._anchor = True  # the pacing starts anew (a new run, a resume, a reset)
+        start = time.monotonic()
+        self.get_logger().info("preparing the start-up layout (each gait certified alone, "
+                               "then the first coupled period)")
         self.run = _Run(values)
+        self.get_logger().info(
+            f"running {self.run.count} swimmers, "
+            f"{'a wall' if self.run.wall is not None else 'no wall'} (prepared in "
+            f"{time.monotonic() - start:.2f} s); topics /swimmer_0 .. /swimmer_"
+            f"{self.run.count - 1}, /clock, /swarm/wall, /diagnostics")
         self._generation = 0  # of layout requests: the newest wins
         self._pending: dict[str, Any] | None = None  # the layout values being prepared
         #: (generation, a prepared run or why it failed), for _housekeeping
