@@ -326,46 +326,66 @@ def plot(data: BagData, out: str | os.PathLike, summary: dict[str, Any] | None =
             u = np.array(summary["mean_lab_velocity"]) * scale
             d = u * summary["sim_time_span"] * 0.5
             ax.quiver(*p[0], *d, color="k", lw=1.5, arrow_length_ratio=0.15,
-                      label=f"mean velocity ({np.linalg.norm(u):.3g} {vunit})")
-        _equal_3d(ax, p)
+                      label=f"mean velocity {np.linalg.norm(u):.3g} {vunit}\n(arrow: half "
+                            "the run's mean displacement)")
+        every = [p]
+        for k, (topic, (ts, xs)) in enumerate(sorted(data.swimmers.items())):
+            q = xs[_last_segment(ts)] * scale
+            if len(q):
+                ax.plot(q[:, 0], q[:, 1], q[:, 2], lw=0.8, color=f"C{(k + 4) % 10}",
+                        label=topic.removesuffix("/pose").lstrip("/"))
+                every.append(q)
+        _equal_3d(ax, np.concatenate(every))
         ax.legend(loc="upper left", fontsize=8, frameon=False)
-    ax.set(title="trajectory (equal scale)", xlabel=f"x ({unit})", ylabel=f"y ({unit})",
-           zlabel=f"z ({unit})")
+    who = data.pose_topic.removesuffix("/pose").lstrip("/") if data.swimmers else ""
+    ax.set(title="trajectory (equal scale)" + (f"; analysed: {who}" if who else ""),
+           xlabel=f"x ({unit})", ylabel=f"y ({unit})", zlabel=f"z ({unit})")
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_major_locator(MaxNLocator(4))
     # lab-frame velocity over the last beats, with the run's means
     ax = fig.add_subplot(1, 3, 2)
     t, v = lab_velocity(data)
+    shown = "the whole run (no beat period in the bag)"
     if len(t):
         show = t >= t[-1] - 3 * period if period else np.ones(len(t), bool)
         x_axis = (t - t[show][0]) / period if period else t
+        if period:
+            beats = (t[-1] - t[show][0]) / period
+            shown = "the last 3 beats" if beats > 2.99 else f"all {beats:.2g} beats"
         for i, (name, color) in enumerate(zip("xyz", ("tab:blue", "tab:orange", "tab:green"),
                                               strict=True)):
             mean = np.trapezoid(v[:, i], t) / (t[-1] - t[0]) if t[-1] > t[0] else v[0, i]
             ax.plot(x_axis[show], v[show, i] * scale, lw=1.0, color=color, label=f"$U_{name}$")
             ax.axhline(mean * scale, color=color, ls="--", lw=1.0)
+        ax.plot([], [], color="0.3", ls="--", lw=1.0, label="mean over\nthe run")
         ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
     ax.axhline(0, color="0.7", lw=0.6)
-    ax.set(title="lab-frame velocity E(q)U: last 3 beats; dashed: run mean",
-           xlabel="t (beat periods)" if period else f"t ({tunit})", ylabel=f"velocity ({vunit})")
+    ax.set(title=f"lab-frame velocity (the body twist rotated to the lab): {shown}",
+           xlabel="t - t0 (beat periods; t0: the start of the span shown)" if period
+           else f"t ({tunit})", ylabel=f"velocity ({vunit})")
     ax.title.set_fontsize(10)
     # the flagellum
     ax = fig.add_subplot(1, 3, 3, projection="3d")
     if data.clouds:
         stamp, c = data.clouds[-1]
         pts = np.stack([c["x"], c["y"], c["z"]], axis=1) * scale
-        ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=c.get("s", np.arange(len(pts))), s=2,
-                   cmap="viridis", depthshade=False)
+        arc = c["s"] * scale if "s" in c else None
+        dots = ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], s=2, cmap="viridis",
+                          c=np.arange(len(pts)) if arc is None else arc, depthshade=False)
         ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], lw=0.5, color="0.4")
         _equal_3d(ax, pts)
-        ax.set_title(f"flagellum at t = {stamp:.3f} {tunit} (equal scale; colour: arc length)",
-                     fontsize=10)
+        fig.colorbar(dots, ax=ax, shrink=0.6, pad=0.12,
+                     label="point index" if arc is None else
+                     f"arc length s ({unit}); 0 at the base, where a head sits")
+        ax.set_title(f"flagellum at t = {stamp:.3f} {tunit} (equal scale)", fontsize=10)
     ax.set(xlabel=f"x ({unit})", ylabel=f"y ({unit})", zlabel=f"z ({unit})")
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_major_locator(MaxNLocator(4))
     rec = data.record
     title = data.path.name + (f": {rec.species or 'custom gait'}, {rec.chirality} chirality, "
                               f"{rec.model.upper()}" if rec else "")
+    if data.swimmers:
+        title += f" ({len(data.swimmers) + 1} swimmers)"
     fig.suptitle(title)
     beats = summary["beats"]
     core = summary["core_mean_velocity"]
