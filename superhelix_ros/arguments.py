@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import re
 
-__all__ = ["OneLineParser"]
+__all__ = ["OneLineParser", "path_text"]
 
 #: What argparse takes for a negative number (it knows only ``-1`` and ``-1.5`` by itself).
 _NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.I)
@@ -33,3 +33,11 @@ class OneLineParser(argparse.ArgumentParser):
         where = prog.removeprefix(top).strip()
         hint = f" (see {top} {where} --help)" if where else f" (see {top} --help)"
         self.exit(2, f"{top}: error: {message}{hint}\n")
+
+
+def path_text(text: str) -> str:
+    """An argparse ``type`` for a path: refuses an empty or blank one (``Path('')`` is the
+    working directory, which no option means)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is an empty path: allowed a file name")
+    return text

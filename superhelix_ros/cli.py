@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .arguments import OneLineParser
+from .arguments import OneLineParser, path_text
 from .model import (
     GAIT_FIELDS,
     SPECIES,
@@ -78,7 +78,7 @@ def _gait_from_args(args: argparse.Namespace) -> tuple[Gait, str | None, float |
                  if v is not None]
         raise SuperhelixError(f"{' and '.join(given)} need{'s' if len(given) == 1 else ''} "
                               "--head-radius")
-    if args.species:
+    if args.species is not None:
         sp = get_species(args.species)
         gait = preset(sp.name, chi, **overrides)
         return gait.replace(head=head), sp.name, wavelength_factor(sp, chi)
@@ -552,8 +552,10 @@ def _vector(v: list[float] | None, scale: float, unit: str) -> str:
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     """``superhelix analyze``: what a bag holds and the run's mean velocities."""
-    from .bag.analysis import load, plot, summarize
+    from .bag.analysis import load, plot, plot_path, summarize
 
+    if args.plot:
+        plot_path(args.plot, args.bag)  # refused before the bag is read
     data = load(args.bag, args.pose_topic, args.twist_topic, clouds="last" if args.plot else
                 "none")
     out = summarize(data)
@@ -637,7 +639,7 @@ def _fixed_values(items: list[str]) -> dict[str, float]:
 
     fixed = {}
     for item in items:
-        name, values = parse_axis(item)
+        name, values = parse_axis(item, "--set")
         if len(values) != 1:
             raise SuperhelixError(f"--set {item!r} must give one value")
         fixed[name] = values[0]
@@ -675,7 +677,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .studies import ResultStore, expand, parse_axis, run_sweep
     from .studies.evaluate import check_axes
 
-    if args.species:
+    if args.species is not None:
         get_species(args.species)
     axes = [parse_axis(g) for g in args.grid]
     fixed = _fixed_values(args.set)
@@ -817,8 +819,9 @@ def build_parser() -> argparse.ArgumentParser:
         "topics, message counts, the span, the mean lab and body velocities with how "
         "accurately the recording determines them, and optionally a figure (trajectory, "
         "velocity, last flagellum).")
-    ana.add_argument("bag", help="MCAP file or rosbag2 bag directory")
-    ana.add_argument("--plot", metavar="PNG", help="write trajectory/velocity/flagellum figure")
+    ana.add_argument("bag", type=path_text, help="MCAP file or rosbag2 bag directory")
+    ana.add_argument("--plot", type=path_text, metavar="PNG",
+                     help="write trajectory/velocity/flagellum figure")
     ana.add_argument("--json", action="store_true", help="one JSON object on stdout")
     ana.add_argument("--pose-topic", help="PoseStamped or Odometry topic (default: the first)")
     ana.add_argument("--twist-topic", help="TwistStamped or Odometry topic (default: the first)")
@@ -830,9 +833,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "still holds (a plain read, the summary's chunk index, a search for "
                          "intact chunks) into NAME.repaired.mcap with a summary and footer. "
                          "The input is never modified unless --in-place.")
-    rep.add_argument("bag")
-    rep.add_argument("-o", "--output", help="write here (must not exist) instead of "
-                     "NAME.repaired.mcap")
+    rep.add_argument("bag", type=path_text)
+    rep.add_argument("-o", "--output", type=path_text,
+                     help="write here (must not exist) instead of NAME.repaired.mcap")
     rep.add_argument("--in-place", action="store_true", help="replace the input, after the "
                      "repaired copy has been written and read back")
     rep.set_defaults(func=cmd_repair)
@@ -849,7 +852,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="distance between neighbours along x (model lengths)")
     inter.add_argument("--wall-distance", type=float, metavar="H",
                        help="a no-slip wall at x = -H, parallel to the swimmers' axes")
-    inter.add_argument("--config", metavar="FILE.yaml",
+    inter.add_argument("--config", type=path_text, metavar="FILE.yaml",
                        help="a general layout: swimmers (gait, position, orientation, phase) "
                             "and wall (superhelix_ros/layouts.py)")
     inter.add_argument("--periods", type=float, default=2.0, metavar="P",
@@ -882,7 +885,7 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--chirality", default="same",
                      help="same, opposite or both (default same)")
     swp.add_argument("--model", default="sbt", help="sbt, rft or sbt,rft (default sbt)")
-    swp.add_argument("--out", default="sweep.csv",
+    swp.add_argument("--out", type=path_text, default="sweep.csv",
                      help="results file, resumable (default sweep.csv)")
     swp.add_argument("--tol", type=float, default=TOLERANCE,
                      help=f"relative tolerance of U~ and eta per row, 1e-12 to 0.5 (default "
@@ -892,7 +895,7 @@ def build_parser() -> argparse.ArgumentParser:
         "figures", help="the paper's figures (PNG) and their data (CSV)",
         description="The paper's figures and a few more (docs/model.md §5-6, §8-9), each "
         "NAME.png with its data NAME.csv; the sweeps behind them are resumable.")
-    fig.add_argument("--out", default="figures", help="directory (default figures)")
+    fig.add_argument("--out", type=path_text, default="figures", help="directory (default figures)")
     fig.add_argument("--reduced", action="store_true", help="coarse grids (a quick check)")
     fig.add_argument("--only", nargs="+", metavar="NAME",
                      help="some figures only, e.g. species rr_maps (an unknown name is "

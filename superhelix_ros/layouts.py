@@ -253,6 +253,9 @@ def load_layout(path: str | Path) -> tuple[list[SwimmerStart], Wall | None]:
             mark = err.problem_mark
             first = err.problem + (f" (line {mark.line + 1})" if mark is not None else "")
         raise SuperhelixError(f"malformed layout {path}: {first}") from None
+    except RecursionError:
+        raise SuperhelixError(f"malformed layout {path}: nested too deeply (allowed a mapping "
+                              "of swimmers and wall, a few levels deep)") from None
     if not isinstance(data, dict) or "swimmers" not in data:
         raise SuperhelixError(f"layout {path}: allowed a mapping with a list 'swimmers' and an "
                               "optional 'wall'")

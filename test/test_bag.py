@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import stat
 import sys
 from pathlib import Path
 
@@ -586,3 +587,63 @@ def test_analyze_reports_every_swimmer_of_a_swarm_bag(tmp_path, capsys):
     assert cli.main(["analyze", str(path)]) == 0
     text = capsys.readouterr().out
     assert "swimmer_1    <U> lab" in text and "(poses on /swimmer_2/pose)" in text
+
+
+def test_a_recording_path_the_system_refuses_is_one_line_naming_its_length(tmp_path):
+    # a live bag_path change of 300 characters killed the node (OSError, not BagError)
+    from superhelix_ros.bag.writer import check_new_bag
+
+    with pytest.raises(BagError, match=r"\(\d+ characters\): File name too long: allowed"):
+        check_new_bag(tmp_path / ("a" * 300 + ".mcap"))
+
+
+def test_a_writer_never_truncates_a_file_created_after_its_check(tmp_path):
+    # two writers that pass the existence check at the same instant: the second is refused
+    from superhelix_ros.bag.writer import _create
+
+    path = tmp_path / "run.mcap"
+    path.write_bytes(b"recorded")
+    with pytest.raises(BagError, match="created by another writer just now"):
+        _create(path)
+    assert path.read_bytes() == b"recorded"
+
+
+def test_a_plot_is_never_written_over_the_bag_it_shows(tmp_path, capsys):
+    path = straight_run(tmp_path / "run.mcap", n=20)
+    before = path.read_bytes()
+    (tmp_path / "link.png").symlink_to(path)
+    for target, words in ((tmp_path / "link.png", "is the bag's own file"),
+                          (tmp_path, "is a directory: allowed a PNG file path")):
+        code, _, err = run_cli(capsys, "analyze", str(path), "--plot", str(target))
+        assert code == 2 and words in err and err.count("\n") == 1
+    assert path.read_bytes() == before
+
+
+def test_deeply_nested_yaml_is_one_line_not_a_recursion_error(tmp_path):
+    from superhelix_ros.layouts import load_layout
+    from superhelix_ros.model import SuperhelixError
+
+    layout = tmp_path / "deep.yaml"
+    layout.write_text("swimmers: " + "[" * 1000 + "]" * 1000)
+    with pytest.raises(SuperhelixError, match="malformed layout .*deep.yaml: nested too deep"):
+        load_layout(layout)
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("a: " + "[" * 1000 + "]" * 1000)
+    with pytest.raises(BagError, match=r"metadata.yaml \(nested too deeply\)"):
+        open_bag(bag)
+
+
+def test_a_repair_keeps_the_input_files_permissions(tmp_path):
+    path = straight_run(tmp_path / "run.mcap", n=50)
+    path.chmod(0o640)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    for in_place in (False, True):
+        target, _, _ = repair(path, in_place=in_place)
+        assert stat.S_IMODE(target.stat().st_mode) == 0o640
+
+
+def test_a_device_given_as_a_bag_is_called_what_it_is(capsys):
+    code, _, err = run_cli(capsys, "analyze", "/dev/zero")
+    assert code == 2 and "is neither a file nor a directory (a device or a pipe)" in err

@@ -202,6 +202,11 @@ def test_bag_path_changes_live_and_an_empty_path_finishes_the_file(graph, tmp_pa
     (res,) = graph.wait(client.set_parameters([Parameter("bag_path", value=str(path))])).results
     assert not res.successful and "exists" in res.reason and "nothing is overwritten" in res.reason
     assert swimmer.get_parameter("bag_path").value == "" and path.read_bytes() == before
+    # a name the system refuses (it raised OSError in the service callback: the node died)
+    long = str(tmp_path / ("a" * 300 + ".mcap"))
+    (res,) = graph.wait(client.set_parameters([Parameter("bag_path", value=long)])).results
+    assert not res.successful and "File name too long" in res.reason
+    assert mon.wait_for("/swimmer/pose", 20, timeout=10, after=time.monotonic())  # still up
 
 
 def test_a_bag_path_under_a_regular_file_and_a_binary_params_file_are_refused(tmp_path):

@@ -275,3 +275,20 @@ def test_a_progress_bar_off_a_terminal_writes_only_its_finished_line():
     bar.close()
     assert stream.getvalue().count("\n") == 1 and "\r" not in stream.getvalue()
     assert stream.getvalue().startswith("[" + "#" * 30 + "] 100.0%")
+
+
+def test_an_empty_path_or_species_is_refused_not_taken_for_the_working_directory(capsys):
+    for args, words in ((["sweep", "--species", "lygaeus", "--grid", "R=1,2", "--out", ""],
+                         "argument --out: '' is an empty path"),
+                        (["interact", "--config", " "], "argument --config: ' ' is an empty"),
+                        (["simulate", "--species", ""], "species = '' is not known"),
+                        (["sweep", "--species", "lygaeus", "--grid", "R=1,2", "--set", "c=abc"],
+                         "--set 'c=abc': values must be")):
+        if "argument" in words:  # argparse's own exit
+            with pytest.raises(SystemExit, match="2"):
+                run_cli(capsys, *args)
+            err = capsys.readouterr().err
+        else:
+            code, _, err = run_cli(capsys, *args)
+            assert code == 2
+        assert words in err and err.count("\n") == 1, err

@@ -17,12 +17,17 @@ BASE = dict(R=1.5, K=0.16, r=0.38, c=0.0, N=3, a=0.28, chirality=1)
 @pytest.mark.parametrize(
     "change, words",
     [
-        ({"R": -1.0}, ["R = -1", "R > 0"]),
-        ({"K": 0.0}, ["K = 0", "K > 0"]),
+        ({"R": -1.0}, ["R = -1", "0.001 <= R <= 100"]),
+        ({"K": 0.0}, ["K = 0", "0.001 <= K <= 10"]),
         ({"r": float("nan")}, ["r = nan", "finite"]),
-        ({"N": 0}, ["N = 0", "N > 0"]),
-        ({"a": 30.0}, ["eps", "0.05"]),
-        ({"a": -0.1}, ["a = -0.1", "a > 0"]),
+        ({"N": 0}, ["N = 0", "0 < N <= 20"]),
+        ({"a": 9.0}, ["eps", "0.05"]),
+        ({"a": -0.1}, ["a = -0.1", "0 < a <= 10"]),
+        # a straight rod to rounding (a singular system), lengths that overflow, a huge integer
+        ({"R": 1e-200}, ["R = 1e-200", "0.001 <= R <= 100"]),
+        ({"R": 1e300}, ["R = 1e+300", "0.001 <= R <= 100"]),
+        ({"c": 1e10}, ["c = 1e+10", "-10 <= c <= 10"]),
+        ({"R": 10**400}, ["R = an integer of about 401 digits", "not a finite number"]),
         ({"r": 1.5}, ["r = 1.5", "0 <= r <= 1"]),
         ({"c": float("inf")}, ["c = inf", "finite"]),
         ({"chirality": 0}, ["chirality", "same"]),

@@ -272,11 +272,26 @@ def test_repeated_rows_of_a_point_keep_the_tighter_result_whatever_their_order(t
         store = ResultStore(path)
         for row in rows:
             store.append(row)
+        store.close()
         again = ResultStore(path)
         assert again.duplicates == 2
         assert again.rows[tight["key"]]["tolerance"] == 1e-6
         assert again.rows[tight["key"]]["status"] == "ok"
         assert len(read_rows(path)[0]) == 1  # the file holds the one kept row
+
+
+def test_a_results_file_is_written_by_one_sweep_at_a_time(tmp_path):
+    # two sweeps into one file lost each other's rows (the final rewrite in grid order)
+    path = tmp_path / "rr.csv"
+    points = expand([parse_axis("R=1.5")], {"K": 0.2, "r": 0.3, "N": 2.0, "a": 0.3},
+                    models=("rft",))
+    first = ResultStore(path)
+    (row,) = run_sweep(points, first, "serial")
+    with pytest.raises(SuperhelixError, match="rr.csv is being written by another sweep"):
+        ResultStore(path)
+    assert read_rows(path)[0][0]["key"] == row["key"]  # the refused one touched nothing
+    first.close()
+    assert ResultStore(path).done == {row["key"]}
 
 
 def test_a_results_path_under_a_file_or_on_a_directory_is_one_line_before_any_work(

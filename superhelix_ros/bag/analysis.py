@@ -31,7 +31,7 @@ from ..model.kinematics import quat_to_matrix
 from ..model.record import RunRecord
 from ..pyplot import pyplot
 from .errors import BagError
-from .reader import decode, message_class, open_bag
+from .reader import bag_files, decode, message_class, open_bag
 from .writer import METADATA_NAME
 
 __all__ = ["BagData", "load", "summarize", "plot", "MIN_BEATS"]
@@ -302,10 +302,28 @@ def _equal_3d(ax, points: np.ndarray) -> None:
     ax.set_box_aspect((1, 1, 1))
 
 
+def plot_path(out: str | os.PathLike, bag: str | os.PathLike) -> Path:
+    """The file a plot of ``bag`` goes to (``.png`` added to a name without a suffix), or
+    BagError for a directory or for a path that is (through links) one of the bag's own files:
+    nothing recorded is overwritten by its figure."""
+    raw = Path(out)
+    if raw.is_dir():
+        raise BagError(f"--plot {raw} is a directory: allowed a PNG file path")
+    path = raw if raw.suffix else raw.with_name(raw.name + ".png")
+    target = path.resolve()
+    for f in bag_files(bag):
+        if f.resolve() == target:
+            raise BagError(f"--plot {path} is the bag's own file {f}: allowed a path other than "
+                           "the recording (nothing recorded is overwritten)")
+    return path
+
+
 def plot(data: BagData, out: str | os.PathLike, summary: dict[str, Any] | None = None) -> Path:
     """PNG of a run: the trajectory at equal scale (start, end, mean velocity), the lab-frame
     velocity E(q)U over the last beats with the run's means, and the last flagellum at equal
-    scale coloured by arc length (µm and µm/s for SI bags, model units otherwise)."""
+    scale coloured by arc length (µm and µm/s for SI bags, model units otherwise), written to
+    :func:`plot_path`."""
+    plot_path(out, data.path)  # refused before the figure is drawn
     plt = pyplot("--plot")
     from matplotlib.ticker import MaxNLocator
 
@@ -398,9 +416,7 @@ def plot(data: BagData, out: str | os.PathLike, summary: dict[str, Any] | None =
                + (" (model units: no physical scales)" if dimensionless else ""))
     fig.text(0.5, 0.01, caption, ha="center", fontsize=9)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
-    out = Path(out)
-    if not out.suffix:  # matplotlib adds .png: report the file it writes
-        out = out.with_name(out.name + ".png")
+    out = plot_path(out, data.path)
     try:
         fig.savefig(out, dpi=110)
     except OSError as err:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -80,14 +81,19 @@ def bag_files(path: str | os.PathLike) -> list[Path]:
         raise BagError(f"bag {path} does not exist")
     if path.is_file():
         return [path]
+    if not path.is_dir():
+        raise BagError(f"bag {path} is neither a file nor a directory (a device or a pipe): "
+                       "allowed an MCAP file or a rosbag2 directory")
     meta = path / "metadata.yaml"
     if meta.is_file():
         info = None
         try:
             info = yaml.safe_load(meta.read_text(errors="replace"))
             names = info["rosbag2_bagfile_information"]["relative_file_paths"]
-        except (yaml.YAMLError, KeyError, TypeError) as err:
-            if isinstance(err, yaml.YAMLError):
+        except (yaml.YAMLError, KeyError, TypeError, RecursionError) as err:
+            if isinstance(err, RecursionError):
+                reason = "nested too deeply"
+            elif isinstance(err, yaml.YAMLError):
                 reason = str(err).splitlines()[0]
             elif info is None:
                 reason = "empty"
@@ -279,6 +285,7 @@ def repair(path: str | os.PathLike, output: str | os.PathLike | None = None,
         if not check.complete or sum(check.counts.values()) != len(found.messages):
             raise BagError(f"the repaired copy of {source} did not read back whole; the input "
                            "is left as it was")
+        os.chmod(tmp, stat.S_IMODE(source.stat().st_mode))  # the input's (mkstemp's is 0600)
         os.replace(tmp, target)
     except OSError as err:
         raise BagError(f"cannot write the repaired bag {target}: {err.strerror}") from None

@@ -23,7 +23,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import yaml
 from mcap.writer import CompressionType, Writer
@@ -70,7 +70,18 @@ def bag_file_path(path: str | os.PathLike) -> tuple[Path, Path | None]:
 
 def check_new_bag(path: str | os.PathLike) -> None:
     """Refuse (BagError) a recording path that would overwrite something: an existing regular
-    file, or a bag directory that exists and is not empty. Nothing recorded is ever replaced."""
+    file, or a bag directory that exists and is not empty; or one the system refuses to look
+    at (a name too long, a parent without permission). Nothing recorded is ever replaced."""
+    try:
+        _check_new_bag(path)
+    except OSError as err:
+        shown = str(path) if len(str(path)) <= 80 else f"{str(path)[:40]}…{str(path)[-30:]}"
+        raise BagError(f"cannot record to {shown} ({len(str(path))} characters): "
+                       f"{err.strerror or err}: allowed a new file or an empty directory whose "
+                       "path the system accepts") from None
+
+
+def _check_new_bag(path: str | os.PathLike) -> None:
     file_path, directory = bag_file_path(path)
     target = file_path if directory is None else directory
     blocking = next((p for p in target.parents if p.exists() and not p.is_dir()), None)
@@ -82,6 +93,19 @@ def check_new_bag(path: str | os.PathLike) -> None:
     if directory is None and file_path.is_file():  # a device (/dev/null) is no recording
         raise BagError(f"{file_path} exists: allowed a path that does not exist yet (remove "
                        "it or choose another name; nothing is overwritten)")
+
+
+def _create(path: Path) -> BinaryIO:
+    """A new file opened for writing, created exclusively: another writer that passed
+    :func:`check_new_bag` at the same instant gets BagError instead of truncating this one. A
+    device that exists (``/dev/null``) is opened as it is."""
+    try:
+        return open(path, "xb")  # noqa: SIM115 - closed in BagWriter.close()
+    except FileExistsError:
+        if path.exists() and not path.is_file():
+            return open(path, "wb")  # noqa: SIM115 - a device: nothing recorded to replace
+        raise BagError(f"{path} was created by another writer just now: allowed a path that "
+                       "does not exist yet (nothing is overwritten)") from None
 
 
 class BagWriter:
@@ -106,7 +130,7 @@ class BagWriter:
         try:
             if self.directory is not None:
                 self.directory.mkdir(parents=True, exist_ok=True)
-            self._stream = open(self.file_path, "wb")  # noqa: SIM115 - closed in close()
+            self._stream = _create(self.file_path)
             self._writer = Writer(self._stream, chunk_size=chunk_size,
                                   compression=CompressionType.ZSTD)
             self._writer.start(profile="ros2", library="superhelix_ros")

@@ -15,13 +15,21 @@ from .geometry import Superhelix, arc_length
 from .head import Head
 from .slenderness import EPS_MAX, log_parameter
 
-__all__ = ["Gait", "GAIT_FIELDS"]
+__all__ = ["Gait", "GAIT_FIELDS", "GAIT_RANGES"]
 
 #: The six dimensionless shape fields of a gait, in the order they are printed.
 GAIT_FIELDS = ("R", "K", "r", "c", "N", "a")
 #: Most minor waves a gait may carry: beyond, no resolution fits in memory (the default needs
 #: about 4.5 Legendre modes per wave) and even the arc length would be costly to compute.
 MAX_MINOR_WAVES = 10_000
+#: Allowed values of the shape fields (inclusive; 0 excluded where it says ``> 0``), the one
+#: place the CLI, the node's parameters and layout files take them from. Below R = 1e-3 the
+#: filament is a straight rod to rounding (its spin about the axis meets no resistance: the
+#: 6×6 system is singular), and far above these the lengths overflow.
+GAIT_RANGES: dict[str, tuple[float, float]] = {
+    "R": (1e-3, 100.0), "K": (1e-3, 10.0), "r": (0.0, 1.0), "c": (-10.0, 10.0),
+    "N": (0.0, 20.0), "a": (0.0, 10.0)}
+_POSITIVE = ("N", "a")  # > 0, not >= 0
 
 
 def _finite(name: str, value: Any) -> float:
@@ -30,19 +38,30 @@ def _finite(name: str, value: Any) -> float:
             value = float(value)
         except (TypeError, ValueError):
             raise GaitError(f"{name} = {value!r} is not a number") from None
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        digits = int(value.bit_length() * math.log10(2)) + 1
+        raise GaitError(f"{name} = an integer of about {digits} digits is not a finite number"
+                        ) from None
     if not math.isfinite(value):
         raise GaitError(f"{name} = {value} is not a finite number")
     return value
+
+
+def allowed_range(name: str) -> str:
+    """The allowed values of a shape field, as messages say them (``0 < N <= 20``)."""
+    low, high = GAIT_RANGES[name]
+    return f"{low:g} {'<' if name in _POSITIVE else '<='} {name} <= {high:g}"
 
 
 @dataclass(frozen=True)
 class Gait(Superhelix):
     """Dimensionless superhelix gait (docs/model.md §1), validated on construction.
 
-    R major amplitude ``A_M k_m`` (> 0); K wavenumber ratio ``k_M/k_m`` (> 0); r amplitude ratio
-    ``A_m/A_M`` (0 ≤ r ≤ 1); c wave-speed ratio ``c_M/c_m`` (finite); N major wavelengths on the
-    body (> 0); a radius ``a_r k_m`` (> 0, with ``ε = a/L(0) ≤ EPS_MAX``); chirality +1 (same)
+    R major amplitude ``A_M k_m``; K wavenumber ratio ``k_M/k_m``; r amplitude ratio ``A_m/A_M``;
+    c wave-speed ratio ``c_M/c_m``; N major wavelengths on the body; a radius ``a_r k_m`` (each
+    within :data:`GAIT_RANGES`, and ``ε = a/L(0) ≤ EPS_MAX``); chirality +1 (same)
     or −1 (opposite), a :class:`Chirality`. Optional physical scales: ``k_m`` minor
     wavenumber in 1/m and ``c_m`` minor wave speed in m/s (see :mod:`.units`). Optional
     ``head``: a rigid cell body behind the filament (:class:`~.head.Head`; None: headless, as
@@ -56,18 +75,11 @@ class Gait(Superhelix):
     head: Head | None = None
 
     def __post_init__(self) -> None:
-        checks = {
-            "R": (lambda v: v > 0, "R > 0"),
-            "K": (lambda v: v > 0, "K > 0"),
-            "r": (lambda v: 0 <= v <= 1, "0 <= r <= 1"),
-            "c": (lambda v: True, "finite"),
-            "N": (lambda v: v > 0, "N > 0"),
-            "a": (lambda v: v > 0, "a > 0"),
-        }
-        for name, (ok, allowed) in checks.items():
+        for name, (low, high) in GAIT_RANGES.items():
             value = _finite(name, getattr(self, name))
-            if not ok(value):
-                raise GaitError(f"{name} = {value:g} is out of range: allowed {allowed}")
+            if not (low < value if name in _POSITIVE else low <= value) or value > high:
+                raise GaitError(f"{name} = {value:g} is out of range: allowed "
+                                f"{allowed_range(name)}")
             object.__setattr__(self, name, value)
         object.__setattr__(self, "chirality", Chirality.parse(self.chirality))
         for name in ("k_m", "c_m"):

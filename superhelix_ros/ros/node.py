@@ -372,6 +372,10 @@ def _check_params_files(argv: list[str], node: str = "swimmer") -> None:
         except UnicodeDecodeError as err:  # rclpy would ignore the file without a word
             raise ConfigError(f"--params-file {path} is not UTF-8 text ({err.reason} at byte "
                               f"{err.start}): allowed a ROS 2 parameters YAML file") from None
+        except RecursionError:
+            raise ConfigError(f"--params-file {path} is nested too deeply: allowed a ROS 2 "
+                              "parameters YAML file (node: ros__parameters: name: value)"
+                              ) from None
         except (OSError, yaml.YAMLError):
             continue  # rclpy reports these itself
         if not isinstance(data, dict):

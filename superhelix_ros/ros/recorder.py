@@ -108,6 +108,11 @@ class BagRecorder(Node):
         self.bag.close()
         counts = ", ".join(f"{t} {n}" for t, n in sorted(self.bag.counts.items()))
         self.get_logger().info(f"bag closed: {self.bag.file_path} ({counts or 'no messages'})")
+        unheard = sorted((self.wanted or set()) - set(self._subs) - self._skipped)
+        if unheard:
+            self.get_logger().warning(f"no publisher of {', '.join(unheard)} appeared while "
+                                      "recording: nothing was recorded from "
+                                      f"{'it' if len(unheard) == 1 else 'them'}")
 
 
 def _parser(prog: str = "bag_recorder") -> argparse.ArgumentParser:

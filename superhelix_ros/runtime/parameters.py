@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..model.errors import SuperhelixError
+from ..model.gait import GAIT_RANGES
 from ..model.head import MAX_HEAD_ASPECT, MAX_HEAD_RADIUS
 from ..model.solvers import MODELS
 from ..model.species import preset, species_names
@@ -36,7 +37,9 @@ class ConfigError(SuperhelixError):
 class ParamSpec:
     """One parameter: its default (whose Python type is the parameter type), inclusive range
     ``[low, high]`` for numbers, allowed ``choices`` for strings, the unit and what it does.
-    ``solve`` is True when a change needs a new period solve (gait, model, resolution)."""
+    ``solve`` is True when a change needs a new period solve (gait, model, resolution).
+    ``unset``: a number outside the range that is allowed too and means "not given" (0 for a
+    physical scale taken from the species)."""
 
     name: str
     default: bool | int | float | str
@@ -46,6 +49,7 @@ class ParamSpec:
     choices: tuple[str, ...] | None = None
     unit: str = ""
     solve: bool = False
+    unset: float | None = None
 
     @property
     def kind(self) -> type:
@@ -57,7 +61,8 @@ class ParamSpec:
         """The allowed values in words: ``1.0 <= publish_rate <= 1000.0``, ``one of …``."""
         if self.kind in (int, float):
             fmt = repr if self.kind is float else str
-            return f"{fmt(self.kind(self.low))} <= {self.name} <= {fmt(self.kind(self.high))}"
+            span = f"{fmt(self.kind(self.low))} <= {self.name} <= {fmt(self.kind(self.high))}"
+            return span if self.unset is None else f"{fmt(self.kind(self.unset))} or {span}"
         if self.kind is tuple:
             return f"three floats, each {self.low!r} to {self.high!r}"
         if self.choices is not None:
@@ -80,8 +85,8 @@ class ParamSpec:
                 hint = f" (write {float(value)!r})"
             raise ConfigError(f"{self.name} = {value!r} must be a{'n' if kind is int else ''} "
                               f"{TYPE_NAMES[kind]}{hint}: allowed {self.allowed}")
-        if kind in (int, float) and (not math.isfinite(value)
-                                     or not self.low <= value <= self.high):
+        if kind in (int, float) and value != self.unset and (
+                not math.isfinite(value) or not self.low <= value <= self.high):
             raise ConfigError(f"{self.name} = {value!r} is out of range: allowed {self.allowed}")
         if self.choices is not None and value not in self.choices:
             raise ConfigError(f"{self.name} = {value!r} is not allowed: allowed {self.allowed}")
@@ -115,13 +120,14 @@ PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
               choices=_SPECIES_CHOICES, solve=True),
     ParamSpec("chirality", "opposite", "minor vs major helix handedness",
               choices=("same", "opposite"), solve=True),
-    ParamSpec("R", _CULICOIDES.R, "major amplitude A_M k_m (> 0)", 0.0, 100.0, solve=True),
-    ParamSpec("K", _CULICOIDES.K, "wavenumber ratio k_M/k_m (> 0)", 0.0, 10.0, solve=True),
-    ParamSpec("r", _CULICOIDES.r, "amplitude ratio A_m/A_M", 0.0, 1.0, solve=True),
-    ParamSpec("c", _CULICOIDES.c, "wave-speed ratio c_M/c_m", -10.0, 10.0, solve=True),
-    ParamSpec("N", _CULICOIDES.N, "major wavelengths on the body (> 0)", 0.0, 20.0, solve=True),
-    ParamSpec("a", _CULICOIDES.a, "filament radius a_r k_m (> 0, eps = a/L <= 0.05)", 0.0,
-              10.0, solve=True),
+    ParamSpec("R", _CULICOIDES.R, "major amplitude A_M k_m", *GAIT_RANGES["R"], solve=True),
+    ParamSpec("K", _CULICOIDES.K, "wavenumber ratio k_M/k_m", *GAIT_RANGES["K"], solve=True),
+    ParamSpec("r", _CULICOIDES.r, "amplitude ratio A_m/A_M", *GAIT_RANGES["r"], solve=True),
+    ParamSpec("c", _CULICOIDES.c, "wave-speed ratio c_M/c_m", *GAIT_RANGES["c"], solve=True),
+    ParamSpec("N", _CULICOIDES.N, "major wavelengths on the body (> 0)", *GAIT_RANGES["N"],
+              solve=True),
+    ParamSpec("a", _CULICOIDES.a, "filament radius a_r k_m (> 0, eps = a/L <= 0.05)",
+              *GAIT_RANGES["a"], solve=True),
     ParamSpec("head_radius", 0.0, "equatorial radius of a rigid head behind the filament, "
               "dimensionless like R (0: headless; docs/model.md §8)", 0.0, MAX_HEAD_RADIUS,
               solve=True),
@@ -135,10 +141,10 @@ PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
     ParamSpec("time_samples", 0, "solves per period, fixed (0: adaptive from 4)", 0, 64,
               solve=True),
     # physical scales (REP-103 SI output)
-    ParamSpec("length_scale", 0.0, "1/k_m (0: from the species)", 0.0, 1.0, unit="m",
-              solve=True),
-    ParamSpec("time_scale", 0.0, "1/(c_m k_m) (0: from the species)", 0.0, 1000.0, unit="s",
-              solve=True),
+    ParamSpec("length_scale", 0.0, "1/k_m (0: from the species)", 1e-12, 1.0, unit="m",
+              solve=True, unset=0.0),
+    ParamSpec("time_scale", 0.0, "1/(c_m k_m) (0: from the species)", 1e-9, 1000.0, unit="s",
+              solve=True, unset=0.0),
     ParamSpec("viscosity", 1e-3, "fluid viscosity for the force density and the loads", 1e-6,
               100.0, unit="Pa s"),
     # loads (docs/ros.md, "Loads")

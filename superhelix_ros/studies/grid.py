@@ -29,14 +29,15 @@ AXES = (*GAIT_FIELDS, "eps")
 MAX_POINTS = 100_000
 
 
-def parse_axis(text: str) -> tuple[str, list[float]]:
-    """``R=1:10:19`` → ("R", [1.0, 1.5, …, 10.0]); ``r=0,0.1`` → ("r", [0.0, 0.1])."""
+def parse_axis(text: str, option: str = "--grid") -> tuple[str, list[float]]:
+    """``R=1:10:19`` → ("R", [1.0, 1.5, …, 10.0]); ``r=0,0.1`` → ("r", [0.0, 0.1]); messages
+    name ``option``."""
     name, sep, spec = text.partition("=")
     name = name.strip()
     if not sep or name not in AXES:
-        raise SuperhelixError(f"--grid {text!r} is not NAME=START:STOP:COUNT or NAME=V1,V2,...: "
+        raise SuperhelixError(f"{option} {text!r} is not NAME=START:STOP:COUNT or NAME=V1,V2,...: "
                               f"allowed names {', '.join(AXES)}")
-    bad = SuperhelixError(f"--grid {text!r}: values must be START:STOP:COUNT (COUNT >= 1) "
+    bad = SuperhelixError(f"{option} {text!r}: values must be START:STOP:COUNT (COUNT >= 1) "
                           "or a comma-separated list of numbers")
     if ":" in spec:
         try:
@@ -47,7 +48,7 @@ def parse_axis(text: str) -> tuple[str, list[float]]:
         if n < 1:
             raise bad
         if n > MAX_POINTS:  # before the values are made: a COUNT of 1e9 would need 8 GB
-            raise SuperhelixError(f"--grid {text!r}: COUNT = {n} is out of range: allowed "
+            raise SuperhelixError(f"{option} {text!r}: COUNT = {n} is out of range: allowed "
                                   f"1 <= COUNT <= {MAX_POINTS} (points per sweep)")
         values = np.linspace(lo, hi, n)
     else:
@@ -56,7 +57,7 @@ def parse_axis(text: str) -> tuple[str, list[float]]:
         except ValueError:
             raise bad from None
     if not np.all(np.isfinite(values)):
-        raise SuperhelixError(f"--grid {text!r}: {values[~np.isfinite(values)][0]} is not a "
+        raise SuperhelixError(f"{option} {text!r}: {values[~np.isfinite(values)][0]} is not a "
                               "finite number: allowed finite values")
     # 12 significant digits: equal points get equal keys, and 1e-300 stays 1e-300
     return name, [float(f"{float(v):.12g}") for v in values]

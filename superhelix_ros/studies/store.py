@@ -3,12 +3,16 @@ finishes, so an interrupted sweep (Ctrl-C, SIGKILL, a crash) keeps every finishe
 
 Reading skips a torn last line (a kill in the middle of a write). When a sweep completes, the
 file is rewritten (atomically) in grid order, so its content does not depend on scheduling.
+One process at a time writes a results file: a store holds an exclusive lock on the hidden
+``.NAME.lock`` beside it for its life (POSIX ``flock``), and a second store of the same file
+is refused while the first is open (two sweeps into one file lost each other's rows).
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import errno
 import io
 import math
 import numbers
@@ -119,6 +123,7 @@ class ResultStore:
         if blocking is not None:
             raise SuperhelixError(f"cannot write the results file {self.path}: {blocking} is "
                                   "a file, not a directory")
+        self._lock = _lock(self.path)
         try:
             rows, self.skipped = read_rows(self.path)
         except OSError as err:
@@ -165,6 +170,16 @@ class ResultStore:
         self._rewrite(rows)
         return [self.rows[k] for k in order]
 
+    def close(self) -> None:
+        """Release the file for another process (the store is not used after this)."""
+        if self._lock is not None:
+            os.close(self._lock)
+            self._lock = None
+
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):
+            self.close()
+
     def _rewrite(self, rows: Iterable[Mapping[str, Any]]) -> None:
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
@@ -181,3 +196,30 @@ class ResultStore:
                 tmp.unlink(missing_ok=True)
             raise SuperhelixError(f"cannot write the results file {self.path}: "
                                   f"{err.strerror or err}") from None
+
+
+def _lock(path: Path) -> int | None:
+    """An exclusive ``flock`` on ``.NAME.lock`` beside ``path`` (its file descriptor), or
+    SuperhelixError when another store holds it; None where there is no ``flock``."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        return None
+    lock = path.with_name(f".{path.name}.lock")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise SuperhelixError(f"cannot write the results file {path}: {err.strerror or err}"
+                              ) from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as err:
+        os.close(fd)
+        if err.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+            raise SuperhelixError(f"the results file {path} is being written by another sweep "
+                                  "(its lock file is held): allowed one sweep per results file "
+                                  "at a time (wait for it, or give another --out)") from None
+        raise SuperhelixError(f"cannot lock the results file {path}: {err.strerror or err}"
+                              ) from None
+    return fd
