@@ -296,4 +296,4 @@ def test_record_refuses_a_bad_topic_name_and_analyze_an_empty_path(tmp_path):
     assert not (tmp_path / "r.mcap").exists()
     out = subprocess.run([sys.executable, "-m", "superhelix_ros", "analyze", ""],
                          capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and "the bag path is empty" in out.stderr
+    assert out.returncode == 2 and "'' is an empty path" in out.stderr

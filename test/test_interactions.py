@@ -470,8 +470,8 @@ def test_coupled_motion_refuses_bad_settings_and_a_start_in_contact():
         CoupledMotion([SwimmerStart(gait)], steps_per_period=5)
     with pytest.raises(SuperhelixError, match="coupling = 'often': allowed 'step' or 'stage'"):
         CoupledMotion([SwimmerStart(gait)], coupling="often")
-    with pytest.raises(SuperhelixError, match=r"c = 1e\+300: the body spins .* allowed <= 0.5"):
-        CoupledMotion([SwimmerStart(gait.replace(c=1e300))])
+    with pytest.raises(SuperhelixError, match=r"c = 10: the body spins .* allowed <= 0.5"):
+        CoupledMotion([SwimmerStart(gait.replace(c=10.0))])
     with pytest.raises(SuperhelixError, match=r"periods = 0.01: allowed 0.25 to 25000 at 8"):
         CoupledMotion([SwimmerStart(gait)]).run(0.01)
     touching = [SwimmerStart(gait), SwimmerStart(gait)]  # the same place

@@ -152,7 +152,7 @@ def test_parameter_change_changes_the_motion_and_an_invalid_one_is_rejected(grap
     assert client.wait_for_services(10.0)
     old = swimmer.runtime.prepared
     # invalid: the whole-set check names the value and the limit; nothing changes
-    for param, words in [(Parameter("R", value=0.0), ["R = 0", "allowed R > 0"]),
+    for param, words in [(Parameter("R", value=0.0), ["R = 0.0", "allowed 0.001 <= R <= 100.0"]),
                          (Parameter("R", value=500.0), ["out of range", "500"])]:
         (result,) = graph.wait(client.set_parameters([param])).results
         assert not result.successful

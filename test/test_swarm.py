@@ -101,8 +101,10 @@ def test_swarm_publishes_each_swimmer_in_its_namespace_as_the_core_steps_it(grap
 
 
 def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph, tmp_path):
-    tiny = tmp_path / "tiny.yaml"
+    tiny = tmp_path / "tiny.yaml"  # checked at once: a gait field out of range
     tiny.write_text("swimmers:\n  - species: culicoides_melleus\n    R: 1.0e-200\n")
+    thick = tmp_path / "thick.yaml"  # only the solver finds it: beyond slender body theory
+    thick.write_text("swimmers:\n  - species: culicoides_melleus\n    a: 5.0\n")
     mon = graph.spin(TopicMonitor(_topics(3), context=graph.context))
     node = graph.spin(SwarmNode(context=graph.context, parameter_overrides=[
         Parameter("real_time_factor", value=1000.0)]))
@@ -113,6 +115,7 @@ def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph, tmp
                                ("steps_per_period", 5, "allowed an even integer"),
                                ("real_time_factor", 1e9, "allowed 1e-3 to 1e3"),
                                ("layout", "/nonexistent.yaml", "cannot read the layout"),
+                               ("layout", str(tiny), "R = 1e-200 is out of range"),
                                ("count", 2.5, "count = 2.5 must be an integer"),
                                ("spacing", "far", "spacing = 'far' must be a number"),
                                ("bogus", 1, "unknown parameter bogus: allowed layout")):
@@ -123,7 +126,7 @@ def test_swarm_layout_changes_are_validated_whole_and_restart_the_run(graph, tmp
     # reason on /diagnostics
     running = node.run
     for name, value, words in (("spacing", 0.1, "come within"),
-                               ("layout", str(tiny), "cannot be solved")):
+                               ("layout", str(thick), "cannot be certified alone")):
         (res,) = graph.wait(client.set_parameters([Parameter(name, value=value)]),
                             timeout=60).results
         assert res.successful, res.reason

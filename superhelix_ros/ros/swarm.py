@@ -228,6 +228,7 @@ class SwarmNode(Node):
         self.paused = False
         self._anchor = True  # the pacing starts anew (a new run, a resume, a reset)
         start = time.monotonic()
+        layout_starts(values)  # the cheap checks first: a bad value is one line, not a log
         self.get_logger().info("preparing the start-up layout (each gait certified alone, "
                                "then the first coupled period)")
         self.run = _Run(values)
