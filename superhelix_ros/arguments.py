@@ -39,5 +39,6 @@ def path_text(text: str) -> str:
     """An argparse ``type`` for a path: refuses an empty or blank one (``Path('')`` is the
     working directory, which no option means)."""
     if not text.strip():
-        raise argparse.ArgumentTypeError(f"{text!r} is an empty path: allowed a file name")
+        raise argparse.ArgumentTypeError(f"{text!r} is an empty path: allowed a file or "
+                                         "directory name")
     return text

@@ -11,6 +11,7 @@ with status 1.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -222,9 +223,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"<U_b> (body) ({ub[0]:+.5g}, {ub[1]:+.5g}, {ub[2]:+.5g})")
     if result.power_mean > 0:
         print(f"eta          {result.eta * 100:.4g} %")
-    else:
-        print(f"eta          none: the mean power <P> = {result.power_mean:.4g} is not positive "
-              "(the discretised operator is not dissipative)")
+    else:  # eta is 0 by definition there (docs/model.md §4), in JSON and sweep rows too
+        print(f"eta          0 %: the mean power <P> = {result.power_mean:.4g} is not positive, "
+              "so there is no efficiency (the discretised operator is not dissipative)")
     if motion is not None:
         m = motion.U_mean
         x = motion.end.x
@@ -713,6 +714,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"superhelix: interrupted: {len(store.done)} of {len(points)} points are in "
               f"{args.out}; run the same command again to finish", file=sys.stderr)
         return 130
+    finally:
+        store.close()  # the results file is free for the next sweep
     bar.close()
     failed = [r for r in rows if r["status"] == "error"]
     short = [r for r in rows if r["status"] == "unconverged"]
@@ -919,8 +922,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _reader_gone(stream: Any) -> bool:
+    """Whether ``stream`` is a pipe whose reader has closed it (poll reports an error on it);
+    True where that cannot be asked (then stdout is the likeliest pipe)."""
+    import select
+
+    try:
+        poller = select.poll()
+        poller.register(stream.fileno(), select.POLLOUT)
+        return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in poller.poll(0))
+    except (AttributeError, OSError, ValueError):
+        return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status (2 on bad input, 1 when sweep points failed)."""
+    """Entry point; returns the exit status: 2 on bad input, 1 for a result printed but not
+    converged or not physical (simulate, sweep, resistance) and when standard output went
+    away (``| head``), 130 on Ctrl-C."""
     from .compute_policy import use_compute_policy
 
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -932,9 +950,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         status = args.func(args)
         sys.stdout.flush()  # a reader gone away is met here, not in the interpreter's exit
         return status
-    except BrokenPipeError:  # the reader went away (``| head``): stop quietly
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())  # so that the exit's flush does not fail again
+    except BrokenPipeError as exc:
+        if _reader_gone(sys.stdout):  # the reader of stdout went away (``| head``): quietly
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # so that the exit's flush does not fail
+            return 1
+        # another pipe (a FIFO given as a file, stderr's reader): say so where one still can
+        with contextlib.suppress(OSError):
+            print(f"superhelix: error: a pipe was closed while writing ({exc.strerror})",
+                  file=sys.stderr)
         return 1
     except SuperhelixError as exc:
         print(f"superhelix: error: {exc}", file=sys.stderr)

@@ -13,13 +13,18 @@ ordinary pages.
   0.03 s on ordinary pages, and the solver allocates a few hundred MB per Galerkin system at
   700 modes. Its matrix products are as fast either way (67 against 68 GFlop/s for the
   assembly's kernel block product).
-- **Freed memory kept for the next system (glibc).** glibc serves every allocation above
-  32 MB from a fresh ``mmap`` and returns it on ``free``, so each Galerkin system touched its
-  arrays' pages anew (0.4-0.6 s of kernel time in a certified Tenebrio or Ceratitis run, and
-  page faults serialise the assembly's two threads). The policy serves large arrays from the
-  heap (``M_MMAP_MAX`` = 0) and returns freed memory to the system only beyond
-  ``TRIM_THRESHOLD`` (``M_TRIM_THRESHOLD``): the peak resident memory is unchanged (220 MB for
-  Tenebrio opposite either way) and the kernel time falls to 0.1-0.2 s.
+- **Freed memory kept for the next system (glibc; the command line, sweep workers and
+  benchmarks).** glibc serves every allocation above 32 MB from a fresh ``mmap`` and returns it
+  on ``free``, so each Galerkin system touched its arrays' pages anew (0.4-0.6 s of kernel time
+  in a certified Tenebrio or Ceratitis run, and page faults serialise the assembly's two
+  threads). With ``heap=True`` large arrays come from the main heap (``M_MMAP_MAX`` = 0) and
+  its free top is returned to the system only beyond :data:`TRIM_THRESHOLD`
+  (``M_TRIM_THRESHOLD``): the peak resident memory is unchanged (220 MB for Tenebrio opposite
+  either way) and the kernel time falls to 0.1-0.2 s. The price: the process keeps its peak
+  (207 MB after that run against 146 MB without), and memory freed below live allocations
+  stays with it, as small allocations always do. A thread's own arena still maps anything
+  above 64 MB afresh, so the policy helps the main thread most. The ROS nodes, which run for
+  hours and certify in a background thread, use ``heap=False``.
 
 The library itself never changes either; programs call :func:`use_compute_policy` once at
 start-up.
@@ -42,14 +47,15 @@ _THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS
 _limiter = None
 
 
-def use_compute_policy() -> None:
+def use_compute_policy(heap: bool = True) -> None:
     """For the rest of the process and its children (idempotent): limit every BLAS/OpenMP pool
     to one thread (those loaded now through threadpoolctl, those loaded later and child
     processes through ``OPENBLAS_NUM_THREADS`` and its kin), turn off numpy's huge-page
-    advice (now, and through ``NUMPY_MADVISE_HUGEPAGE=0`` in children), and under glibc keep
-    freed memory in the heap up to :data:`TRIM_THRESHOLD` (``mallopt``; this process and its
-    forks). A missing threadpoolctl leaves the loaded pools at their defaults; another C
-    library keeps its allocator's defaults."""
+    advice (now, and through ``NUMPY_MADVISE_HUGEPAGE=0`` in children), and with ``heap``,
+    under glibc, serve large arrays from the heap and keep its free top up to
+    :data:`TRIM_THRESHOLD` (``mallopt``; this process and its forks). A missing threadpoolctl
+    leaves the loaded pools at their defaults; another C library keeps its allocator's
+    defaults."""
     global _limiter
     if _limiter is not None:
         return
@@ -64,7 +70,8 @@ def use_compute_policy() -> None:
     advise = getattr(multiarray, "_set_madvise_hugepage", None)
     if advise is not None:  # numpy >= 2 (an older numpy keeps its default)
         advise(False)
-    _keep_freed_memory()
+    if heap:
+        _keep_freed_memory()
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - threadpoolctl is a dependency

@@ -606,13 +606,19 @@ def test_a_writer_never_truncates_a_file_created_after_its_check(tmp_path):
     with pytest.raises(BagError, match="created by another writer just now"):
         _create(path)
     assert path.read_bytes() == b"recorded"
+    dangling = tmp_path / "gone.mcap"
+    dangling.symlink_to(tmp_path / "missing" / "x.mcap")
+    with pytest.raises(BagError, match="is a symbolic link to .*which does not exist"):
+        BagWriter(dangling)
 
 
 def test_a_plot_is_never_written_over_the_bag_it_shows(tmp_path, capsys):
     path = straight_run(tmp_path / "run.mcap", n=20)
     before = path.read_bytes()
     (tmp_path / "link.png").symlink_to(path)
+    os.link(path, tmp_path / "hard.png")
     for target, words in ((tmp_path / "link.png", "is the bag's own file"),
+                          (tmp_path / "hard.png", "is the bag's own file"),
                           (tmp_path, "is a directory: allowed a PNG file path")):
         code, _, err = run_cli(capsys, "analyze", str(path), "--plot", str(target))
         assert code == 2 and words in err and err.count("\n") == 1

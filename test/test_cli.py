@@ -250,7 +250,7 @@ def test_a_filament_beyond_slender_body_theory_is_said_once_and_has_no_efficienc
     code, out, err = run_cli(capsys, "simulate", "--species", "culicoides_melleus", "--a", "5")
     assert code == 1
     assert out.count("not dissipative at") == 1 and "; and" not in out
-    assert "eta          none: the mean power <P> = -" in out
+    assert "eta          0 %: the mean power <P> = -" in out
     assert err.count("\n") == 1 and "not converged to 0.0001" in err
 
 
@@ -263,7 +263,7 @@ def test_a_reader_that_goes_away_ends_the_output_without_a_traceback():
     assert err == ""
 
 
-def test_a_progress_bar_off_a_terminal_writes_only_its_finished_line():
+def test_a_progress_bar_off_a_terminal_writes_whole_lines_only_now_and_then():
     import io
 
     from superhelix_ros.progress import ProgressBar
@@ -275,6 +275,13 @@ def test_a_progress_bar_off_a_terminal_writes_only_its_finished_line():
     bar.close()
     assert stream.getvalue().count("\n") == 1 and "\r" not in stream.getvalue()
     assert stream.getvalue().startswith("[" + "#" * 30 + "] 100.0%")
+    # a long run still says it is alive: a whole line per log interval
+    stream = io.StringIO()
+    bar = ProgressBar(4, stream=stream, log_interval=0.0)
+    for done in range(5):
+        bar.update(done, f"case {done}")
+    bar.close()
+    assert stream.getvalue().count("\n") == 5 and "\r" not in stream.getvalue()
 
 
 def test_an_empty_path_or_species_is_refused_not_taken_for_the_working_directory(capsys):

@@ -21,13 +21,13 @@ BASE = dict(R=1.5, K=0.16, r=0.38, c=0.0, N=3, a=0.28, chirality=1)
         ({"K": 0.0}, ["K = 0", "0.001 <= K <= 10"]),
         ({"r": float("nan")}, ["r = nan", "finite"]),
         ({"N": 0}, ["N = 0", "0 < N <= 20"]),
-        ({"a": 9.0}, ["eps", "0.05"]),
-        ({"a": -0.1}, ["a = -0.1", "0 < a <= 10"]),
+        ({"a": 30.0}, ["eps", "0.05"]),
+        ({"a": -0.1}, ["a = -0.1", "0 < a <= 1e+06"]),
         # a straight rod to rounding (a singular system), lengths that overflow, a huge integer
         ({"R": 1e-200}, ["R = 1e-200", "0.001 <= R <= 100"]),
         ({"R": 1e300}, ["R = 1e+300", "0.001 <= R <= 100"]),
         ({"c": 1e10}, ["c = 1e+10", "-10 <= c <= 10"]),
-        ({"R": 10**400}, ["R = an integer of about 401 digits", "not a finite number"]),
+        ({"R": 10**400}, ["R = an integer of about 401 digits", "0.001 <= R <= 100"]),
         ({"r": 1.5}, ["r = 1.5", "0 <= r <= 1"]),
         ({"c": float("inf")}, ["c = inf", "finite"]),
         ({"chirality": 0}, ["chirality", "same"]),
@@ -118,3 +118,12 @@ def test_length_changes_in_time_unless_whole_minor_waves():
     g = preset("culicoides_melleus", 1).superhelix
     lengths = [arc_length(g, t) for t in np.linspace(0, 2 * np.pi, 7)]
     assert np.ptp(lengths) > 1e-3  # extensible kinematics (docs/model.md §2)
+
+
+def test_the_radius_is_bounded_by_the_slenderness_not_by_a_fixed_cap():
+    # Tenebrio's long body: eps = 0.02 needs a = 13.9, refused once by a cap of 10
+    gait = preset("tenebrio_molitor", "opposite")
+    thick = gait.replace(a=0.02 * gait.length)
+    assert thick.epsilon == pytest.approx(0.02)
+    with pytest.raises(GaitError, match="eps = a/L"):
+        gait.replace(a=0.06 * gait.length)

@@ -289,6 +289,9 @@ def test_a_results_file_is_written_by_one_sweep_at_a_time(tmp_path):
     (row,) = run_sweep(points, first, "serial")
     with pytest.raises(SuperhelixError, match="rr.csv is being written by another sweep"):
         ResultStore(path)
+    (tmp_path / "alias.csv").symlink_to(path)  # another name for the same file
+    with pytest.raises(SuperhelixError, match="rr.csv is being written by another sweep"):
+        ResultStore(tmp_path / "alias.csv")
     assert read_rows(path)[0][0]["key"] == row["key"]  # the refused one touched nothing
     first.close()
     assert ResultStore(path).done == {row["key"]}

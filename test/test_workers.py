@@ -145,3 +145,11 @@ def test_the_compute_policy_keeps_numpy_arrays_off_huge_pages_here_and_in_childr
                          timeout=120, env=env)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or
+                    __import__("platform").libc_ver()[0] != "glibc", reason="glibc only")
+def test_the_compute_policy_keeps_freed_memory_for_the_next_system_under_glibc():
+    from superhelix_ros.compute_policy import _keep_freed_memory
+
+    assert _keep_freed_memory() is True  # both mallopt settings taken

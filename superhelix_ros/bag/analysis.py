@@ -304,15 +304,16 @@ def _equal_3d(ax, points: np.ndarray) -> None:
 
 def plot_path(out: str | os.PathLike, bag: str | os.PathLike) -> Path:
     """The file a plot of ``bag`` goes to (``.png`` added to a name without a suffix), or
-    BagError for a directory or for a path that is (through links) one of the bag's own files:
-    nothing recorded is overwritten by its figure."""
+    BagError for a directory or for a path that is one of the bag's own files (the same file,
+    through a symbolic or a hard link): nothing recorded is overwritten by its figure."""
     raw = Path(out)
     if raw.is_dir():
         raise BagError(f"--plot {raw} is a directory: allowed a PNG file path")
     path = raw if raw.suffix else raw.with_name(raw.name + ".png")
-    target = path.resolve()
+    if not path.exists():
+        return path
     for f in bag_files(bag):
-        if f.resolve() == target:
+        if os.path.samefile(f, path):
             raise BagError(f"--plot {path} is the bag's own file {f}: allowed a path other than "
                            "the recording (nothing recorded is overwritten)")
     return path

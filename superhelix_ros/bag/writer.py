@@ -93,6 +93,9 @@ def _check_new_bag(path: str | os.PathLike) -> None:
     if directory is None and file_path.is_file():  # a device (/dev/null) is no recording
         raise BagError(f"{file_path} exists: allowed a path that does not exist yet (remove "
                        "it or choose another name; nothing is overwritten)")
+    if directory is None and file_path.is_symlink() and not file_path.exists():
+        raise BagError(f"{file_path} is a symbolic link to {os.readlink(file_path)}, which does "
+                       "not exist: allowed a path that does not exist yet")
 
 
 def _create(path: Path) -> BinaryIO:
@@ -115,6 +118,7 @@ class BagWriter:
     def __init__(self, path: str | os.PathLike, flush_interval: float = 1.0,
                  chunk_size: int = 1 << 20,
                  on_error: Callable[[str], None] | None = None) -> None:
+        check_new_bag(path)  # first: it turns what the system refuses into one BagError line
         self.path = Path(path)
         self.file_path, self.directory = bag_file_path(path)
         self.flush_interval = flush_interval
@@ -126,7 +130,6 @@ class BagWriter:
         self._schemas: dict[str, int] = {}
         self._times: list[int] = []
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
-        check_new_bag(path)
         try:
             if self.directory is not None:
                 self.directory.mkdir(parents=True, exist_ok=True)

@@ -25,10 +25,11 @@ MAX_MINOR_WAVES = 10_000
 #: Allowed values of the shape fields (inclusive; 0 excluded where it says ``> 0``), the one
 #: place the CLI, the node's parameters and layout files take them from. Below R = 1e-3 the
 #: filament is a straight rod to rounding (its spin about the axis meets no resistance: the
-#: 6×6 system is singular), and far above these the lengths overflow.
+#: 6×6 system is singular), and far above these the lengths overflow. The radius a is bounded
+#: in effect by the slenderness ``ε = a/L ≤ EPS_MAX``; its own bound only keeps it finite.
 GAIT_RANGES: dict[str, tuple[float, float]] = {
     "R": (1e-3, 100.0), "K": (1e-3, 10.0), "r": (0.0, 1.0), "c": (-10.0, 10.0),
-    "N": (0.0, 20.0), "a": (0.0, 10.0)}
+    "N": (0.0, 20.0), "a": (0.0, 1e6)}
 _POSITIVE = ("N", "a")  # > 0, not >= 0
 
 
@@ -38,15 +39,22 @@ def _finite(name: str, value: Any) -> float:
             value = float(value)
         except (TypeError, ValueError):
             raise GaitError(f"{name} = {value!r} is not a number") from None
+        except OverflowError:  # a Fraction of a huge integer
+            raise GaitError(f"{name} = {str(value)[:40]}… is not a finite number"
+                            + _range_note(name)) from None
     try:
         value = float(value)
     except OverflowError:  # an integer of hundreds of digits
         digits = int(value.bit_length() * math.log10(2)) + 1
         raise GaitError(f"{name} = an integer of about {digits} digits is not a finite number"
-                        ) from None
+                        + _range_note(name)) from None
     if not math.isfinite(value):
-        raise GaitError(f"{name} = {value} is not a finite number")
+        raise GaitError(f"{name} = {value} is not a finite number" + _range_note(name))
     return value
+
+
+def _range_note(name: str) -> str:
+    return f": allowed {allowed_range(name)}" if name in GAIT_RANGES else ""
 
 
 def allowed_range(name: str) -> str:

@@ -398,7 +398,7 @@ def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> 
     except ConfigError as err:
         print(f"swimmer_node: error: {err}", file=sys.stderr)
         return 2
-    use_compute_policy()
+    use_compute_policy(heap=False)  # long-running: give freed memory back
     set_solver_threads(1)  # a gait being prepared leaves the other core to the stepping loop
     sys.setswitchinterval(5e-4)  # the solver thread must not hold the GIL for long
     overrides = [] if opts.bag is None else [Parameter("bag_path", value=opts.bag)]

@@ -113,7 +113,7 @@ def _recorded_qos(metadata: dict[str, str]):
     try:
         profiles = yaml.safe_load(metadata.get("offered_qos_profiles", "") or "[]") or []
         return profile_from_dict(profiles[0] if profiles else {})
-    except (yaml.YAMLError, AttributeError, TypeError, IndexError, KeyError):
+    except (yaml.YAMLError, AttributeError, TypeError, IndexError, KeyError, RecursionError):
         return profile_from_dict({})
 
 

@@ -566,7 +566,7 @@ def main(argv: list[str] | None = None, stop: threading.Event | None = None) -> 
     from ..model.workers import set_solver_threads
 
     opts, argv = parse_args(_parser(), argv)
-    use_compute_policy()
+    use_compute_policy(heap=False)  # long-running: give freed memory back
     set_solver_threads(1)  # a layout being prepared leaves the other core to the stepping loop
     return run("swarm_node", argv, SwarmNode, opts.duration, stop=stop)
 

@@ -138,11 +138,11 @@ class _Context:
         self.tol = REDUCED_TOLERANCE if reduced else TOLERANCE
 
     def sweep(self, name: str, points: list[dict]) -> list[dict[str, Any]]:
-        store = ResultStore(self.out / f"{name}.csv")
         report = None if self.progress is None else (
             lambda done, total: self.progress(name, done, total))
-        rows = run_sweep(points, store, self.scheduler, self.workers, tol=self.tol,
-                         progress=report)
+        with ResultStore(self.out / f"{name}.csv") as store:
+            rows = run_sweep(points, store, self.scheduler, self.workers, tol=self.tol,
+                             progress=report)
         self.unconverged[name] = sum(1 for r in rows if r["status"] == "unconverged")
         failed = [r for r in rows if r["status"] == "error"]
         if failed:

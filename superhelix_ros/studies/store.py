@@ -176,6 +176,12 @@ class ResultStore:
             os.close(self._lock)
             self._lock = None
 
+    def __enter__(self) -> ResultStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     def __del__(self) -> None:
         with contextlib.suppress(Exception):
             self.close()
@@ -205,6 +211,7 @@ def _lock(path: Path) -> int | None:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX: no lock
         return None
+    path = path.resolve()  # one lock whatever link or relative name reaches the file
     lock = path.with_name(f".{path.name}.lock")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
