@@ -268,20 +268,20 @@ def test_a_progress_bar_off_a_terminal_writes_whole_lines_only_now_and_then():
 
     from superhelix_ros.progress import ProgressBar
 
-    stream = io.StringIO()
-    bar = ProgressBar(4, stream=stream, interval=0.0)
-    for done in range(5):
-        bar.update(done, f"case {done}")
-    bar.close()
-    assert stream.getvalue().count("\n") == 1 and "\r" not in stream.getvalue()
-    assert stream.getvalue().startswith("[" + "#" * 30 + "] 100.0%")
+    def drawn(**intervals: float) -> str:
+        stream = io.StringIO()  # not a terminal
+        bar = ProgressBar(4, stream=stream, **intervals)
+        for done in range(5):
+            bar.update(done, f"case {done}")
+        bar.close()
+        return stream.getvalue()
+
+    quick = drawn(interval=0.0)
+    assert quick.count("\n") == 1 and "\r" not in quick
+    assert quick.startswith("[" + "#" * 30 + "] 100.0%")
     # a long run still says it is alive: a whole line per log interval
-    stream = io.StringIO()
-    bar = ProgressBar(4, stream=stream, log_interval=0.0)
-    for done in range(5):
-        bar.update(done, f"case {done}")
-    bar.close()
-    assert stream.getvalue().count("\n") == 5 and "\r" not in stream.getvalue()
+    slow = drawn(log_interval=0.0)
+    assert slow.count("\n") == 5 and "\r" not in slow
 
 
 def test_an_empty_path_or_species_is_refused_not_taken_for_the_working_directory(capsys):
