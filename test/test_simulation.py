@@ -44,6 +44,7 @@ def test_default_parameters_are_the_culicoides_opposite_preset_with_si_scales():
 @pytest.mark.parametrize("name, value, words", [
     ("R", 500.0, ["R = 500", "0.001 <= R <= 100"]),
     ("R", 5e-324, ["R = 5e-324", "0.001 <= R <= 100"]),
+    ("N", 0.0, ["N = 0.0", "allowed 0.0 < N <= 20.0"]),  # the gait's open bound, said so
     # an SI scale so small that the velocities overflow float32 clouds (or divide by zero)
     ("time_scale", 1e-300, ["time_scale = 1e-300", "0.0 or 1e-09 <= time_scale <= 1000.0"]),
     ("length_scale", 1e-300, ["length_scale = 1e-300", "0.0 or 1e-12 <= length_scale"]),

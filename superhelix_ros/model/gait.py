@@ -15,7 +15,7 @@ from .geometry import Superhelix, arc_length
 from .head import Head
 from .slenderness import EPS_MAX, log_parameter
 
-__all__ = ["Gait", "GAIT_FIELDS", "GAIT_RANGES"]
+__all__ = ["Gait", "GAIT_FIELDS", "GAIT_RANGES", "POSITIVE_FIELDS"]
 
 #: The six dimensionless shape fields of a gait, in the order they are printed.
 GAIT_FIELDS = ("R", "K", "r", "c", "N", "a")
@@ -30,7 +30,8 @@ MAX_MINOR_WAVES = 10_000
 GAIT_RANGES: dict[str, tuple[float, float]] = {
     "R": (1e-3, 100.0), "K": (1e-3, 10.0), "r": (0.0, 1.0), "c": (-10.0, 10.0),
     "N": (0.0, 20.0), "a": (0.0, 1e6)}
-_POSITIVE = ("N", "a")  # > 0, not >= 0
+#: The fields whose lower bound is excluded (``0 < N``), not included.
+POSITIVE_FIELDS = ("N", "a")
 
 
 def _finite(name: str, value: Any) -> float:
@@ -60,7 +61,7 @@ def _range_note(name: str) -> str:
 def allowed_range(name: str) -> str:
     """The allowed values of a shape field, as messages say them (``0 < N <= 20``)."""
     low, high = GAIT_RANGES[name]
-    return f"{low:g} {'<' if name in _POSITIVE else '<='} {name} <= {high:g}"
+    return f"{low:g} {'<' if name in POSITIVE_FIELDS else '<='} {name} <= {high:g}"
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,7 @@ class Gait(Superhelix):
     def __post_init__(self) -> None:
         for name, (low, high) in GAIT_RANGES.items():
             value = _finite(name, getattr(self, name))
-            if not (low < value if name in _POSITIVE else low <= value) or value > high:
+            if not (low < value if name in POSITIVE_FIELDS else low <= value) or value > high:
                 raise GaitError(f"{name} = {value:g} is out of range: allowed "
                                 f"{allowed_range(name)}")
             object.__setattr__(self, name, value)

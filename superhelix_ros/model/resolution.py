@@ -112,8 +112,8 @@ def default_resolution(minor_waves: float, steepness: float = 0.0, modes: int | 
         if not need <= MAX_MODES:
             raise ResolutionError(
                 f"this gait needs about {need:.3g} Legendre modes ({minor_waves:.4g} minor "
-                f"waves): allowed at most {MAX_MODES} modes (fewer minor waves: smaller N, "
-                "or a smaller R or K)")
+                f"waves): allowed at most {MAX_MODES} modes (fewer minor waves, w = N "
+                "sqrt(1/K^2 + R^2): a smaller N or R, or a larger K)")
         modes = int(math.ceil(need))
     if panels is None:
         panels = min(panels_for(modes, minor_waves), MAX_NODES // PANEL_ORDER)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..model.errors import SuperhelixError
-from ..model.gait import GAIT_RANGES
+from ..model.gait import GAIT_RANGES, POSITIVE_FIELDS
 from ..model.head import MAX_HEAD_ASPECT, MAX_HEAD_RADIUS
 from ..model.solvers import MODELS
 from ..model.species import preset, species_names
@@ -39,7 +39,7 @@ class ParamSpec:
     ``[low, high]`` for numbers, allowed ``choices`` for strings, the unit and what it does.
     ``solve`` is True when a change needs a new period solve (gait, model, resolution).
     ``unset``: a number outside the range that is allowed too and means "not given" (0 for a
-    physical scale taken from the species)."""
+    physical scale taken from the species). ``low_open``: ``low`` itself is excluded."""
 
     name: str
     default: bool | int | float | str
@@ -50,6 +50,7 @@ class ParamSpec:
     unit: str = ""
     solve: bool = False
     unset: float | None = None
+    low_open: bool = False
 
     @property
     def kind(self) -> type:
@@ -61,7 +62,9 @@ class ParamSpec:
         """The allowed values in words: ``1.0 <= publish_rate <= 1000.0``, ``one of …``."""
         if self.kind in (int, float):
             fmt = repr if self.kind is float else str
-            span = f"{fmt(self.kind(self.low))} <= {self.name} <= {fmt(self.kind(self.high))}"
+            below = "<" if self.low_open else "<="
+            span = (f"{fmt(self.kind(self.low))} {below} {self.name} <= "
+                    f"{fmt(self.kind(self.high))}")
             return span if self.unset is None else f"{fmt(self.kind(self.unset))} or {span}"
         if self.kind is tuple:
             return f"three floats, each {self.low!r} to {self.high!r}"
@@ -86,7 +89,8 @@ class ParamSpec:
             raise ConfigError(f"{self.name} = {value!r} must be a{'n' if kind is int else ''} "
                               f"{TYPE_NAMES[kind]}{hint}: allowed {self.allowed}")
         if kind in (int, float) and value != self.unset and (
-                not math.isfinite(value) or not self.low <= value <= self.high):
+                not math.isfinite(value) or not self.low <= value <= self.high
+                or (self.low_open and value == self.low)):
             raise ConfigError(f"{self.name} = {value!r} is out of range: allowed {self.allowed}")
         if self.choices is not None and value not in self.choices:
             raise ConfigError(f"{self.name} = {value!r} is not allowed: allowed {self.allowed}")
@@ -124,10 +128,10 @@ PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
     ParamSpec("K", _CULICOIDES.K, "wavenumber ratio k_M/k_m", *GAIT_RANGES["K"], solve=True),
     ParamSpec("r", _CULICOIDES.r, "amplitude ratio A_m/A_M", *GAIT_RANGES["r"], solve=True),
     ParamSpec("c", _CULICOIDES.c, "wave-speed ratio c_M/c_m", *GAIT_RANGES["c"], solve=True),
-    ParamSpec("N", _CULICOIDES.N, "major wavelengths on the body (> 0)", *GAIT_RANGES["N"],
-              solve=True),
-    ParamSpec("a", _CULICOIDES.a, "filament radius a_r k_m (> 0, eps = a/L <= 0.05)",
-              *GAIT_RANGES["a"], solve=True),
+    ParamSpec("N", _CULICOIDES.N, "major wavelengths on the body", *GAIT_RANGES["N"],
+              solve=True, low_open="N" in POSITIVE_FIELDS),
+    ParamSpec("a", _CULICOIDES.a, "filament radius a_r k_m (eps = a/L <= 0.05)",
+              *GAIT_RANGES["a"], solve=True, low_open="a" in POSITIVE_FIELDS),
     ParamSpec("head_radius", 0.0, "equatorial radius of a rigid head behind the filament, "
               "dimensionless like R (0: headless; docs/model.md §8)", 0.0, MAX_HEAD_RADIUS,
               solve=True),
