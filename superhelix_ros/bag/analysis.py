@@ -324,7 +324,7 @@ def plot(data: BagData, out: str | os.PathLike, summary: dict[str, Any] | None =
     velocity E(q)U over the last beats with the run's means, and the last flagellum at equal
     scale coloured by arc length (µm and µm/s for SI bags, model units otherwise), written to
     :func:`plot_path`."""
-    plot_path(out, data.path)  # refused before the figure is drawn
+    out = plot_path(out, data.path)  # refused before the figure is drawn
     plt = pyplot("--plot")
     from matplotlib.ticker import MaxNLocator
 
@@ -417,7 +417,6 @@ def plot(data: BagData, out: str | os.PathLike, summary: dict[str, Any] | None =
                + (" (model units: no physical scales)" if dimensionless else ""))
     fig.text(0.5, 0.01, caption, ha="center", fontsize=9)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
-    out = plot_path(out, data.path)
     try:
         fig.savefig(out, dpi=110)
     except OSError as err:

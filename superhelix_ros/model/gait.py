@@ -40,9 +40,9 @@ def _finite(name: str, value: Any) -> float:
             value = float(value)
         except (TypeError, ValueError):
             raise GaitError(f"{name} = {value!r} is not a number") from None
-        except OverflowError:  # a Fraction of a huge integer
-            raise GaitError(f"{name} = {str(value)[:40]}… is not a finite number"
-                            + _range_note(name)) from None
+        except OverflowError:  # a Fraction of a huge integer (whose str may itself fail)
+            raise GaitError(f"{name} = a {type(value).__name__} too large for a float is not a "
+                            "finite number" + _range_note(name)) from None
     try:
         value = float(value)
     except OverflowError:  # an integer of hundreds of digits

@@ -4,8 +4,7 @@ The assembly is numpy work that releases the GIL (kernel arrays and matrix produ
 independent blocks run on the cores at once, each with one BLAS thread. Threads are used only
 under the one-BLAS-thread policy of :mod:`superhelix_ros.compute_policy` (every entry point
 sets it): a program that leaves BLAS threaded gets its parallelism from BLAS, and this stays
-serial. Only
-numpy work is put on threads: scipy's LU solves on one factorisation from two threads
+serial. Only numpy work is put on threads: scipy's LU solves on one factorisation from two threads
 corrupted the heap here (``malloc(): invalid size``, scipy 1.17). Processes that leave the
 cores to something else set one thread: ``superhelix sweep`` workers (one process per core)
 and the ROS nodes (their stepping loop). The results do not depend on the number of threads:

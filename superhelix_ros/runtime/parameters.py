@@ -116,6 +116,13 @@ class ParamSpec:
 
 
 _CULICOIDES = preset("culicoides_melleus", "opposite")
+
+
+def _gait_spec(name: str, description: str) -> ParamSpec:
+    """A gait field's parameter: the default preset's value, the range of the gait itself."""
+    return ParamSpec(name, getattr(_CULICOIDES, name), description, *GAIT_RANGES[name],
+                     solve=True, low_open=name in POSITIVE_FIELDS)
+
 _SPECIES_CHOICES = (*species_names(), CUSTOM)
 
 PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
@@ -124,14 +131,12 @@ PARAMETERS: dict[str, ParamSpec] = {p.name: p for p in [
               choices=_SPECIES_CHOICES, solve=True),
     ParamSpec("chirality", "opposite", "minor vs major helix handedness",
               choices=("same", "opposite"), solve=True),
-    ParamSpec("R", _CULICOIDES.R, "major amplitude A_M k_m", *GAIT_RANGES["R"], solve=True),
-    ParamSpec("K", _CULICOIDES.K, "wavenumber ratio k_M/k_m", *GAIT_RANGES["K"], solve=True),
-    ParamSpec("r", _CULICOIDES.r, "amplitude ratio A_m/A_M", *GAIT_RANGES["r"], solve=True),
-    ParamSpec("c", _CULICOIDES.c, "wave-speed ratio c_M/c_m", *GAIT_RANGES["c"], solve=True),
-    ParamSpec("N", _CULICOIDES.N, "major wavelengths on the body", *GAIT_RANGES["N"],
-              solve=True, low_open="N" in POSITIVE_FIELDS),
-    ParamSpec("a", _CULICOIDES.a, "filament radius a_r k_m (eps = a/L <= 0.05)",
-              *GAIT_RANGES["a"], solve=True, low_open="a" in POSITIVE_FIELDS),
+    _gait_spec("R", "major amplitude A_M k_m"),
+    _gait_spec("K", "wavenumber ratio k_M/k_m"),
+    _gait_spec("r", "amplitude ratio A_m/A_M"),
+    _gait_spec("c", "wave-speed ratio c_M/c_m"),
+    _gait_spec("N", "major wavelengths on the body"),
+    _gait_spec("a", "filament radius a_r k_m (eps = a/L <= 0.05)"),
     ParamSpec("head_radius", 0.0, "equatorial radius of a rigid head behind the filament, "
               "dimensionless like R (0: headless; docs/model.md §8)", 0.0, MAX_HEAD_RADIUS,
               solve=True),
