@@ -184,18 +184,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     record = RunRecord.from_result(result, species=species)
     acc = result.accuracy
     motion = None if load is None else loaded_motion(result, load, args.periods)
+    # a loaded motion that misses the tolerance is unconverged, exactly like a free swim
+    loaded_ok = motion is None or motion.error <= acc.tolerance
+    status = 0 if acc.converged and loaded_ok else 1
     if args.json:
         out = record.as_json()
         if args.convergence:
             out["levels"] = strict_json(list(acc.history))
         if motion is not None:
-            out["loaded"] = _loaded_json(motion)
+            out["loaded"] = _loaded_json(motion) | {"converged": loaded_ok}
+            out["converged"] = bool(out["converged"] and loaded_ok)
         print(json.dumps(out, allow_nan=False))
         _warn_loaded(motion, acc.tolerance)
         if not acc.converged:
             print(f"superhelix: warning: not converged to {acc.tolerance:g}: {acc.summary()}",
                   file=sys.stderr)
-        return 0 if acc.converged else 1
+        return status
     chir = gait.chirality.label
     if species:
         print(f"species      {species} ({chir} chirality)")
@@ -235,7 +239,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               f"(w x y z) ({', '.join(f'{q:+.5f}' for q in motion.end.q)})")
         print(f"             error estimate {motion.error:.1e} (end position: steps halved "
               f"{motion.integration_error:.1e}, {motion.time_samples // 2} instead of "
-              f"{motion.time_samples} time samples {motion.sampling_error:.1e})")
+              f"{motion.time_samples} time samples {motion.sampling_error:.1e}): "
+              f"{'converged' if loaded_ok else 'NOT CONVERGED'} to {acc.tolerance:g}")
         _warn_loaded(motion, acc.tolerance)
     if gait.has_scales:
         sc = Scales.from_wave(gait.k_m, gait.c_m)
@@ -255,7 +260,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if not acc.converged:  # the reason is on the accuracy line above
         print(f"superhelix: warning: not converged to {acc.tolerance:g} (error estimate "
               f"{acc.estimate:.1e}; the reason is on the accuracy line)", file=sys.stderr)
-    return 0 if acc.converged else 1
+    return status
 
 
 def table_row(case: tuple[str, str], model: str = "sbt", tol: float = TOLERANCE
@@ -353,7 +358,8 @@ def cmd_interact(args: argparse.Namespace) -> int:
     travel = travelled(run)
     resolution = single * travel  # each swimmer's own resolution, over its travel
     error = run.error + run.far_error + resolution
-    met = None if args.position_tol is None else error <= args.position_tol * travel
+    met = None if args.position_tol is None else bool(error <= args.position_tol * travel)
+    status = 0 if converged and met is not False else 1  # as an unconverged simulate
     swimmers = [{"U_mean": u.tolist(), "start": p[0].tolist(), "end": p[-1].tolist(),
                  "end_orientation": q[-1].tolist()}
                 for u, p, q in zip(run.mean_velocity, run.positions, run.quaternions,
@@ -372,7 +378,7 @@ def cmd_interact(args: argparse.Namespace) -> int:
                          "far_field": run.far_error, "resolution": resolution,
                          "position_tol": args.position_tol,
                          "position_converged": met}}, allow_nan=False))
-        return 0
+        return status
     where = "no wall"
     if wall is not None:
         where = (f"wall through ({', '.join(f'{v:.5g}' for v in wall.point)}) normal "
@@ -412,7 +418,7 @@ def cmd_interact(args: argparse.Namespace) -> int:
         if not acc.converged:
             print(f"superhelix: warning: a swimmer alone is not converged to {acc.tolerance:g}: "
                   f"{acc.summary()}", file=sys.stderr)
-    return 0
+    return status
 
 
 def cmd_table(args: argparse.Namespace) -> int:
@@ -935,10 +941,20 @@ def _reader_gone(stream: Any) -> bool:
         return True
 
 
+def _drop_stdout() -> None:
+    """Point standard output at /dev/null, so that the exit's flush of what could not be
+    written does not fail again (a traceback after the one line)."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status: 2 on bad input, 1 for a result printed but not
-    converged or not physical (simulate, sweep, resistance) and when standard output went
-    away (``| head``), 130 on Ctrl-C."""
+    converged or not physical (simulate with or without a load, interact with its
+    --position-tol, sweep, resistance) and when standard output went away (``| head``) or
+    could not be written (a full device), 130 on Ctrl-C."""
     from .compute_policy import use_compute_policy
 
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -952,8 +968,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return status
     except BrokenPipeError as exc:
         if _reader_gone(sys.stdout):  # the reader of stdout went away (``| head``): quietly
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())  # so that the exit's flush does not fail
+            _drop_stdout()
             return 1
         # another pipe (a FIFO given as a file, stderr's reader): say so where one still can
         with contextlib.suppress(OSError):
@@ -963,6 +978,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SuperhelixError as exc:
         print(f"superhelix: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # stdout on a full device (> /dev/full), or a write that failed
+        where = f"writing {exc.filename}" if exc.filename else "writing the output"
+        _drop_stdout()
+        with contextlib.suppress(OSError):
+            print(f"superhelix: error: {where} failed: {exc.strerror or exc}", file=sys.stderr)
+        return 1
     except (ArithmeticError, np.linalg.LinAlgError) as exc:  # a gait far outside the model
         print(f"superhelix: error: this input cannot be solved ({type(exc).__name__}: {exc}): "
               "allowed gaits within the ranges of docs/model.md §1", file=sys.stderr)

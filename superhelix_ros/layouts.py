@@ -43,6 +43,7 @@ from .model.interaction import SwimmerStart
 from .model.kinematics import Pose
 from .model.loads import Load
 from .model.wall import Wall
+from .paths import read_config_text
 
 __all__ = ["MAX_SWIMMERS", "MAX_EXTENT", "OPTIONS", "side_by_side", "load_layout"]
 
@@ -240,11 +241,7 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 def load_layout(path: str | Path) -> tuple[list[SwimmerStart], Wall | None]:
     """The swimmers and the wall of a layout file (module docstring)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
-        raise SuperhelixError(f"cannot read the layout {path}: {reason}") from None
+    text = read_config_text(path, "the layout")  # a FIFO, a device, over 1 MB: one line
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
     except yaml.YAMLError as err:

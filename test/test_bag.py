@@ -236,7 +236,7 @@ def test_unwritable_path_and_full_disk_are_reported_clearly(tmp_path):
     with pytest.raises(BagError, match=r"cannot record to .*file/run.mcap"):
         BagWriter(blocker / "run.mcap")
     if os.path.exists("/dev/full"):
-        with pytest.raises(BagError, match="cannot record to /dev/full: No space left"):
+        with pytest.raises(BagError, match="cannot record to /dev/full: it is a device"):
             BagWriter("/dev/full")
 
 

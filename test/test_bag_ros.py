@@ -89,7 +89,33 @@ def test_kill_9_loses_at_most_the_last_second_and_repair_makes_it_readable(graph
     assert len(rosbags_read(fixed)["/swimmer/pose"]) == len(stamps)
 
 
-def _replay(graph: Graph, bag: Path, rate: float) -> TopicMonitor:
+class _VirtualClockPlayer(BagPlayer):
+    """The player on a clock of its own that its waits advance: the schedule it keeps is
+    exact whatever the machine's load, and what it publishes still goes over DDS."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.clock = 0.0
+        #: (topic, clock) of every message published
+        self.sent: list[tuple[str, float]] = []
+        for topic, publisher in self.publishers_by_topic.items():
+            publisher.publish = self._noting(topic, publisher.publish)
+
+    def _noting(self, topic, publish):
+        def noted(data):
+            self.sent.append((topic, self.clock))
+            publish(data)
+        return noted
+
+    def _now(self) -> float:
+        return self.clock
+
+    def _pause(self, seconds: float) -> None:
+        self.clock += seconds
+        time.sleep(0.0005)  # a deep reader queue keeps up; this is no timing
+
+
+def _replay(graph: Graph, bag: Path, rate: float) -> tuple[TopicMonitor, _VirtualClockPlayer]:
     # deep reader queues, as bag_recorder keeps: a Python callback that lags behind a 400 Hz
     # burst on a loaded machine must not lose messages to a keep-last-10 reader history
     deep_state = QoSProfile(depth=1000, reliability=STATE_QOS.reliability)
@@ -97,7 +123,7 @@ def _replay(graph: Graph, bag: Path, rate: float) -> TopicMonitor:
     mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, deep_state),
                                    "/swimmer/flagellum": (PointCloud2, deep_cloud)},
                                   raw=True, context=graph.context))
-    player = BagPlayer(str(bag), rate=rate, context=graph.context)
+    player = _VirtualClockPlayer(str(bag), rate=rate, context=graph.context)
     assert graph.until(lambda: player.count_subscribers("/swimmer/pose") > 0 and
                        player.count_subscribers("/swimmer/flagellum") > 0)
     time.sleep(0.5)
@@ -106,23 +132,28 @@ def _replay(graph: Graph, bag: Path, rate: float) -> TopicMonitor:
     thread.join(30)
     time.sleep(0.3)
     player.destroy_node()
-    return mon
+    return mon, player
 
 
 @pytest.mark.parametrize("rate", [1.0, 4.0])
 def test_replay_publishes_the_same_bytes_in_order_at_the_recorded_timing(graph, tmp_path,
                                                                         rate):
+    """Bytes and order over DDS; the timing on the player's own clock (the log times over the
+    rate, to round-off), so a busy machine cannot fail it (wall-clock figures: bench_bag)."""
     bag = straight_run(tmp_path / "run.mcap", n=200, rate=100.0)
-    recorded = {t: [m.data for m in open_bag(bag).messages([t])]
+    played = open_bag(bag)
+    recorded = {t: [m.data for m in played.messages([t])]
                 for t in ("/swimmer/pose", "/swimmer/flagellum")}
-    mon = _replay(graph, bag, rate)
+    mon, player = _replay(graph, bag, rate)
     for topic, data in recorded.items():
         assert [bytes(b) for b in mon.received[topic].messages] == data, topic
-    arrivals = np.array(mon.received["/swimmer/pose"].arrivals)
-    span = arrivals[-1] - arrivals[0]
-    assert span == pytest.approx(1.99 / rate, rel=0.05)
-    gaps = np.diff(arrivals)
-    assert np.median(gaps) == pytest.approx(0.01 / rate, rel=0.05)
+    player_log = [(m.topic, m.log_time) for m in played.messages()]
+    first = player_log[0][1]
+    expected = [(topic, (t - first) * 1e-9 / rate) for topic, t in player_log]
+    sent = player.sent
+    assert [t for t, _ in sent] == [t for t, _ in expected]
+    assert np.allclose([c for _, c in sent], [c for _, c in expected], rtol=0, atol=1e-9)
+    assert sent[-1][1] == pytest.approx(1.99 / rate)
 
 
 def test_bag_recorder_records_graph_topics_without_drops(graph, tmp_path):
@@ -149,18 +180,23 @@ def test_bag_recorder_records_graph_topics_without_drops(graph, tmp_path):
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
-def test_unwritable_bag_path_is_reported_and_the_node_keeps_publishing(graph, tmp_path):
-    mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, STATE_QOS)},
-                                  context=graph.context))
-    swimmer = graph.spin(SwimmerNode(context=graph.context, parameter_overrides=[
-        Parameter("bag_path", value="/dev/full")]))  # a device: it opens, writing fails
-    assert "cannot record to" in swimmer.bags.error and swimmer.bags.recording is None
-    assert mon.wait_for("/swimmer/pose", 100, timeout=10)
+def test_a_bag_path_that_cannot_record_is_refused_at_start_and_live_the_node_keeps_publishing(
+        graph, tmp_path):
+    with pytest.raises(BagError, match="cannot record to /dev/full: it is a device"):
+        SwimmerNode(context=graph.context, parameter_overrides=[  # a device loses it all
+            Parameter("bag_path", value="/dev/full")])
     blocker = tmp_path / "file"
     blocker.write_text("x")
     with pytest.raises(BagError, match="file is a file, not a directory"):  # known at once
         SwimmerNode(context=graph.context, parameter_overrides=[
             Parameter("bag_path", value=str(blocker / "run.mcap"))])
+    mon = graph.spin(TopicMonitor({"/swimmer/pose": (PoseStamped, STATE_QOS)},
+                                  context=graph.context))
+    swimmer = graph.spin(SwimmerNode(context=graph.context))
+    result = swimmer.set_parameters([Parameter("bag_path", value="/dev/full")])[0]
+    assert not result.successful and "it is a device" in result.reason
+    assert swimmer.bags.recording is None and not swimmer.bags.failures
+    assert mon.wait_for("/swimmer/pose", 100, timeout=30)
 
 
 def test_replay_command_rejects_bad_input_with_one_line(tmp_path):

@@ -29,6 +29,7 @@ from msg_adapters.state import pose_arrays
 
 from ..model.kinematics import quat_to_matrix
 from ..model.record import RunRecord
+from ..paths import special_kind
 from ..pyplot import pyplot
 from .errors import BagError
 from .reader import bag_files, decode, message_class, open_bag
@@ -310,6 +311,9 @@ def plot_path(out: str | os.PathLike, bag: str | os.PathLike) -> Path:
     if raw.is_dir():
         raise BagError(f"--plot {raw} is a directory: allowed a PNG file path")
     path = raw if raw.suffix else raw.with_name(raw.name + ".png")
+    kind = special_kind(path)
+    if kind is not None:
+        raise BagError(f"--plot {path} is {kind}: allowed a PNG file path (a pipe would block)")
     if not path.exists():
         return path
     for f in bag_files(bag):

@@ -25,6 +25,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
+from ..paths import writer_of
 from .errors import BagError
 from .recovery import MAGIC, Recovered, damage_warning, recover
 
@@ -118,8 +119,20 @@ def bag_files(path: str | os.PathLike) -> list[Path]:
     return files
 
 
+def live_warning(file: Path) -> str | None:
+    """The line for a file that its writer still holds (:func:`~superhelix_ros.paths.hold`),
+    or None: a live recording ends early because it has not ended yet."""
+    pid = writer_of(file)
+    if pid is None:
+        return None
+    holder = f"pid {pid}" if pid else "another process"
+    return (f"{file.name} is still being written (by {holder}): read what it holds so far "
+            "(its last second or so may be missing)")
+
+
 def _records(bag: Bag, file: Path) -> Iterator[Any]:
-    """Records of one file; a truncated or corrupt tail ends the scan with a warning."""
+    """Records of one file; a truncated or corrupt tail ends the scan with a warning (a file
+    still being written says so instead of calling itself damaged)."""
     with open(file, "rb") as f:
         head = f.read(8)
         if head != MAGIC:
@@ -134,7 +147,8 @@ def _records(bag: Bag, file: Path) -> Iterator[Any]:
         except Exception as err:  # noqa: BLE001 - any damage ends the scan, reported
             bag.complete = False
             f.seek(-8, os.SEEK_END)
-            warning = damage_warning(file, count, err, f.read(8) == MAGIC)
+            warning = live_warning(file) or damage_warning(file, count, err,
+                                                           f.read(8) == MAGIC)
             if warning not in bag.warnings:
                 bag.warnings.append(warning)
 
@@ -241,6 +255,13 @@ def repair(path: str | os.PathLike, output: str | os.PathLike | None = None,
         raise BagError(f"repair --in-place takes an MCAP file, not the bag directory {path} "
                        "(its metadata.yaml would no longer match): give -o instead")
     source = files[0].resolve() if in_place else files[0]
+    if in_place:
+        pid = writer_of(source)
+        if pid is not None:
+            holder = f"pid {pid}" if pid else "another process"
+            raise BagError(f"{source} is being written by {holder}: repair --in-place would "
+                           "replace a live recording (wait until it ends, or give -o for a "
+                           "copy of what it holds so far)")
     target = source if in_place else Path(output) if output is not None else repaired_name(
         Path(path))
     if not in_place and (target.exists() or target.is_symlink()):

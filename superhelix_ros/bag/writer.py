@@ -9,7 +9,10 @@ this module imports no ROS. The file is flushed (the open chunk closed) at least
 back by scanning (:func:`superhelix_ros.bag.reader.repair`). A path ending in ``.mcap`` (or an
 existing file) is a bare MCAP; any other path is a rosbag2 bag directory with ``metadata.yaml``.
 An existing file or a non-empty bag directory is refused (:func:`check_new_bag`): a recording
-never replaces another.
+never replaces another. A FIFO, socket or device is refused too (it would block or lose the
+recording), except ``/dev/null``. The file is held with an advisory lock while it is written
+(:func:`superhelix_ros.paths.hold`), so ``repair --in-place``, a second writer and ``analyze``
+know it is live.
 Write errors (full disk, unwritable path) stop the recording, are kept in :attr:`error` and
 reported through ``on_error``; the caller keeps running.
 """
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import os
 import queue
+import stat
 import threading
 import time
 from collections import Counter
@@ -28,6 +32,7 @@ from typing import Any, BinaryIO
 import yaml
 from mcap.writer import CompressionType, Writer
 
+from ..paths import hold, is_null_device, special_kind, writer_of
 from .errors import BagError
 from .schema import message_definition, type_hash
 
@@ -90,9 +95,17 @@ def _check_new_bag(path: str | os.PathLike) -> None:
     if directory is not None and directory.exists() and any(directory.iterdir()):
         raise BagError(f"bag directory {directory} exists and is not empty: allowed a new or "
                        "empty directory (nothing is overwritten)")
-    if directory is None and file_path.is_file():  # a device (/dev/null) is no recording
-        raise BagError(f"{file_path} exists: allowed a path that does not exist yet (remove "
-                       "it or choose another name; nothing is overwritten)")
+    kind = special_kind(file_path) if directory is None else None
+    if kind is not None and not is_null_device(file_path):
+        raise BagError(f"cannot record to {file_path}: it is {kind}: allowed a new file, an "
+                       "empty directory or /dev/null (a pipe would block, a device lose the "
+                       "recording)")
+    if directory is None and file_path.is_file():  # /dev/null is no recording
+        pid = writer_of(file_path)
+        live = "" if pid is None else \
+            f" and is being written by {f'pid {pid}' if pid else 'another process'}"
+        raise BagError(f"{file_path} exists{live}: allowed a path that does not exist yet "
+                       "(remove it or choose another name; nothing is overwritten)")
     if directory is None and file_path.is_symlink() and not file_path.exists():
         raise BagError(f"{file_path} is a symbolic link to {os.readlink(file_path)}, which does "
                        "not exist: allowed a path that does not exist yet")
@@ -103,12 +116,14 @@ def _create(path: Path) -> BinaryIO:
     :func:`check_new_bag` at the same instant gets BagError instead of truncating this one. A
     device that exists (``/dev/null``) is opened as it is."""
     try:
-        return open(path, "xb")  # noqa: SIM115 - closed in BagWriter.close()
+        stream = open(path, "xb")  # noqa: SIM115 - closed in BagWriter.close()
     except FileExistsError:
-        if path.exists() and not path.is_file():
-            return open(path, "wb")  # noqa: SIM115 - a device: nothing recorded to replace
+        if is_null_device(path):
+            return open(path, "wb")  # noqa: SIM115 - nothing recorded to replace
         raise BagError(f"{path} was created by another writer just now: allowed a path that "
                        "does not exist yet (nothing is overwritten)") from None
+    hold(stream.fileno())  # "being written", until the file is closed
+    return stream
 
 
 class BagWriter:
@@ -235,11 +250,29 @@ class BagWriter:
             return
         try:
             self._writer.finish()
+            self._stream.flush()
+            moved = self._replaced()
             self._stream.close()
+            if moved:
+                self._fail(OSError(0, f"the file was {moved} while it was being written: "
+                                      "what it holds now is not this recording"))
+                return
             if self.directory is not None:
                 self._write_metadata_yaml()
         except OSError as err:
             self._fail(err)
+
+    def _replaced(self) -> str:
+        """'removed' or 'replaced' when the path no longer names the file written, else ''
+        (a device is never replaced)."""
+        mine = os.fstat(self._stream.fileno())
+        if not stat.S_ISREG(mine.st_mode):
+            return ""
+        try:
+            now = os.stat(self.file_path)
+        except FileNotFoundError:
+            return "removed"
+        return "" if (now.st_dev, now.st_ino) == (mine.st_dev, mine.st_ino) else "replaced"
 
     def _write_metadata_yaml(self) -> None:
         """rosbag2_bagfile_information version 9 beside the MCAP file."""

@@ -15,6 +15,7 @@ if __name__ == "__main__":  # python -m: own SIGINT/SIGTERM before the heavy imp
     _EARLY_STOP = early_stop()
 
 import argparse
+import os
 import sys
 import threading
 import time
@@ -41,7 +42,9 @@ from ..arguments import OneLineParser
 from ..bag.errors import BagError
 from ..bag.schema import type_name_of
 from ..bag.writer import check_new_bag
+from ..model.errors import SuperhelixError
 from ..model.loads import LoadError
+from ..paths import read_config_text
 from ..runtime.config import SwimmerConfig, preset_fields, validate
 from ..runtime.parameters import PARAMETERS, PRESET_KEYS, TYPE_NAMES, ConfigError
 from ..runtime.recording import BagSession
@@ -124,6 +127,9 @@ class SwimmerNode(Node):
             "magnetic_field": self.create_subscription(MagneticField, "~/magnetic_field",
                                                        self._on_field, STATE_QOS)}
         self._record(config.run.bag_path)
+        if config.run.bag_path and self.bags.recording is None:  # asked to record: exit 2
+            self.runtime.worker.cancel()
+            raise BagError(self.bags.error or f"cannot record to {config.run.bag_path}")
         self.create_service(SetBool, "~/pause", self._on_pause, qos_profile=SERVICE_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=SERVICE_QOS)
         self.create_service(Trigger, "~/step", self._on_step, qos_profile=SERVICE_QOS)
@@ -333,6 +339,11 @@ class SwimmerNode(Node):
         return response
 
     # ------------------------------------------------------------------ shutdown
+    def exit_status(self) -> tuple[int, str]:
+        """(1, the reasons) when a recording asked for failed or wrote nothing, else (0, '')
+        (after :meth:`close`)."""
+        return (1, "; ".join(self.bags.failures)) if self.bags.failures else (0, "")
+
     def close(self) -> None:
         """Stop the tick thread and the timers, finish the bag; idempotent."""
         self._closed = True
@@ -366,12 +377,12 @@ def _check_params_files(argv: list[str], node: str = "swimmer") -> None:
 
     paths = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--params-file"]
     for path in paths:
+        if not os.path.exists(path):
+            continue  # rclpy reports it itself
         try:
-            with open(path) as f:
-                data = yaml.safe_load(f)
-        except UnicodeDecodeError as err:  # rclpy would ignore the file without a word
-            raise ConfigError(f"--params-file {path} is not UTF-8 text ({err.reason} at byte "
-                              f"{err.start}): allowed a ROS 2 parameters YAML file") from None
+            data = yaml.safe_load(read_config_text(path, "--params-file"))
+        except SuperhelixError as err:  # a FIFO would block rclpy; rclpy ignores bad text
+            raise ConfigError(f"{err}: allowed a ROS 2 parameters YAML file") from None
         except RecursionError:
             raise ConfigError(f"--params-file {path} is nested too deeply: allowed a ROS 2 "
                               "parameters YAML file (node: ros__parameters: name: value)"

@@ -89,6 +89,15 @@ class BagPlayer(Node):
                 break
         return self.published
 
+    def _now(self) -> float:
+        """The replay's clock (monotonic seconds): message k goes out at
+        ``start + (log_time_k - log_time_0) / rate`` on it."""
+        return time.monotonic()
+
+    def _pause(self, seconds: float) -> None:
+        """Wait on the replay's clock."""
+        time.sleep(seconds)
+
     def _play_once(self, stop: threading.Event) -> None:
         start = first = None
         last_clock = None
@@ -96,11 +105,11 @@ class BagPlayer(Node):
             if stop.is_set():
                 return
             if first is None:
-                first, start = msg.log_time, time.monotonic()
-            wait = start + (msg.log_time - first) * 1e-9 / self.rate - time.monotonic()
+                first, start = msg.log_time, self._now()
+            wait = start + (msg.log_time - first) * 1e-9 / self.rate - self._now()
             while wait > 0 and not stop.is_set():
-                time.sleep(min(wait, 0.05))
-                wait = start + (msg.log_time - first) * 1e-9 / self.rate - time.monotonic()
+                self._pause(min(wait, 0.05))
+                wait = start + (msg.log_time - first) * 1e-9 / self.rate - self._now()
             if self._clock_pub is not None and (last_clock is None or
                                                 msg.log_time - last_clock >= CLOCK_PERIOD_NS):
                 self._clock_pub.publish(clock_msg(ns=msg.log_time))

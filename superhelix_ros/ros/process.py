@@ -1,7 +1,8 @@
 """The life of a ROS 2 process: own SIGINT/SIGTERM handlers setting an
 event, ``rclpy.init`` without rclpy's signal handlers, a ``spin_once`` loop until the event (or a
 deadline), then close, ``executor.shutdown``, ``destroy_node``, ``rclpy.shutdown`` — exit 0
-with no traceback. Start-up errors print one line ``<prog>: error: …`` and exit 2."""
+with no traceback, or the node's ``exit_status()`` with its reason (a recording that failed).
+Start-up errors print one line ``<prog>: error: …`` and exit 2."""
 
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from ..model.errors import SuperhelixError
+from ..paths import refuse_special
 from .launch import early_stop
 
 __all__ = ["StartupError", "parse_args", "stop_event", "run", "fail"]
@@ -37,6 +39,12 @@ def parse_args(parser: argparse.ArgumentParser, argv: list[str] | None) -> tuple
     """Parse the non-ROS arguments; returns them and the full argv for ``rclpy.init``. Bad ROS
     arguments (e.g. a params file that does not parse) exit 2 with one line."""
     argv = list(sys.argv if argv is None else argv)
+    for i, arg in enumerate(argv[:-1]):  # rcl reads these files while it parses: a FIFO or
+        if arg == "--params-file":      # a device would block or never end
+            try:
+                refuse_special(argv[i + 1], "--params-file")
+            except SuperhelixError as err:
+                raise SystemExit(fail(parser.prog, err)) from None
     try:
         own = remove_ros_args(argv)[1:]
     except Exception as err:  # noqa: BLE001 - rclpy raises RCLInvalidROSArgsError
@@ -66,7 +74,15 @@ def run(prog: str, argv: list[str], make_node: Callable[[], Node],
     if duration is not None and not duration > 0:
         return fail(prog, f"--duration = {duration} is out of range: allowed > 0")
     stop = stop_event() if stop is None else stop
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as err:  # noqa: BLE001 - rclpy raises RCLError (e.g. logging)
+        reason = str(err).split(", at /")[0]
+        hint = ""
+        if "log" in reason.lower():
+            hint = (": allowed a writable log directory (ROS_LOG_DIR, or ROS_HOME/log, "
+                    "default ~/.ros/log)")
+        return fail(prog, f"ROS 2 could not start: {reason}{hint}")
     try:
         node = make_node()
     except StartupError as err:
@@ -92,4 +108,7 @@ def run(prog: str, argv: list[str], make_node: Callable[[], Node],
             executor.shutdown()
         node.destroy_node()
         rclpy.shutdown()
-    return 0
+    status, reason = node.exit_status() if hasattr(node, "exit_status") else (0, "")
+    if status:
+        print(f"{prog}: error: {reason}", file=sys.stderr)
+    return status

@@ -32,6 +32,7 @@ if __name__ == "__main__":  # python -m: own SIGINT/SIGTERM before the heavy imp
     _EARLY_STOP = early_stop()
 
 import math
+import os
 import sys
 import threading
 import time
@@ -60,6 +61,7 @@ from ..model import Scales, SuperhelixError, gait_from
 from ..model.interaction import CoupledMotion, SwimmerStart, certify_gaits
 from ..model.swimming import PERIOD
 from ..model.wall import Wall
+from ..paths import MAX_CONFIG_BYTES, refuse_special
 from .process import parse_args, run
 from .qos import CLOCK_QOS, CLOUD_QOS, SERVICE_QOS, STATE_QOS
 
@@ -168,6 +170,32 @@ class _Run:
             self.far_error = self.motion.far_field_error(*self.motion.far_seen[0])
 
 
+#: A layout file up to this size is parsed in the parameter callback, so that a bad one is
+#: refused at once (64 kB parse in well under 0.1 s); a larger one (up to the 1 MB bound of
+#: superhelix_ros.paths) is parsed with its preparation, off the executor, and a bad one is
+#: reported and put back as a failed preparation is.
+LIVE_PARSE_BYTES = 64 * 1024
+
+
+def quick_count(values: dict[str, Any]) -> int | None:
+    """The swimmer count of the values, checked now where that is cheap (the side-by-side
+    parameters, a small layout file); None for a layout file left to its preparation (only
+    its kind and size are checked here, without reading it)."""
+    path = values["layout"]
+    if path:
+        refuse_special(path, "layout =")
+        try:
+            size = os.stat(path).st_size
+        except OSError:
+            size = 0  # load_layout says what is wrong, in one line
+        if size > LIVE_PARSE_BYTES:
+            if size > MAX_CONFIG_BYTES:
+                raise SuperhelixError(f"the layout {path} is {size} bytes: allowed at most "
+                                      f"{MAX_CONFIG_BYTES} bytes")
+            return None
+    return len(layout_starts(values)[0])
+
+
 def layout_starts(values: dict[str, Any]) -> tuple[list[SwimmerStart], Wall | None]:
     """The swimmers' starts and the wall of the parameter values (no solve: cheap), one
     species' scales checked."""
@@ -220,6 +248,10 @@ class SwarmNode(Node):
         for name, (default, text) in SWARM_PARAMETERS.items():  # typed by _check
             self.declare_parameter(name, default, ParameterDescriptor(
                 description=text, dynamic_typing=True))
+        unknown = sorted(set(self._parameter_overrides) - set(SWARM_PARAMETERS) - BUILTIN)
+        if unknown:  # as the swimmer node: a misspelt name is not silently ignored
+            self.get_logger().warning(f"ignoring unknown parameters {', '.join(unknown)}: "
+                                      f"allowed {', '.join(SWARM_PARAMETERS)}")
         values = self._values()
         _check(values)
         self.lock = threading.Lock()
@@ -292,7 +324,7 @@ class SwarmNode(Node):
                                       f"{', '.join(moot)} would do nothing (set layout to '' "
                                       "for the side-by-side parameters)")
             if {p.name for p in params} & LAYOUT_KEYS:
-                layout_starts(values)
+                quick_count(values)  # a large layout file is read off the executor
         except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError) as err:
             self.get_logger().warning(f"parameter change refused: {err}")
             return SetParametersResult(successful=False, reason=str(err))
@@ -309,10 +341,11 @@ class SwarmNode(Node):
         wanted = {k: values[k] for k in LAYOUT_KEYS}
         again = "layout" in given and bool(values["layout"])
         try:
-            count = len(layout_starts(values)[0])
+            count = quick_count(values)
         except (SuperhelixError, OSError, ValueError, TypeError, ArithmeticError) as err:
             count = 0  # changed since _on_set read it: the preparation reports it
             self.get_logger().warning(f"the new layout: {err}")
+        what = "a layout file" if count is None else f"{count} swimmers"
         with self.lock:
             if not again and wanted == (self._pending or self.run.values):
                 return  # nothing new: the run (or the preparation under way) stays
@@ -321,9 +354,9 @@ class SwarmNode(Node):
             if not again and wanted == self.run.values:
                 self._pending, self.preparing = None, ""  # back to the running layout
                 return
-            self._pending, self.preparing = wanted, f"{count} swimmers"
-        self.get_logger().info(f"preparing a new layout of {count} swimmers (each gait "
-                               "certified alone first); the running layout goes on meanwhile")
+            self._pending, self.preparing = wanted, what
+        self.get_logger().info(f"preparing a new layout of {what} (each gait certified alone "
+                               "first); the running layout goes on meanwhile")
         threading.Thread(target=self._prepare_layout, args=(values, generation),
                          name="swarm-layout", daemon=True).start()
 
@@ -399,6 +432,13 @@ class SwarmNode(Node):
 
     # ---------------------------------------------------------------- the run
     def _loop(self) -> None:
+        try:
+            self._stepping()
+        except Exception:
+            if not self._closed:  # after close() the node may be gone under a late step
+                raise
+
+    def _stepping(self) -> None:
         start_wall, start_sim = time.monotonic(), 0.0
         current = None
         while not self._closed:
@@ -475,6 +515,8 @@ class SwarmNode(Node):
             run.error = f"stopped at t = {float(run.scales.to_si_time(run.t)):.4g} s: {err}"
             self.get_logger().error(run.error)
             return
+        if self._closed:  # the node is being destroyed: nothing more goes out
+            return
         self.steps += 1
         self._publish(run)
         with self.lock:
@@ -545,8 +587,8 @@ class SwarmNode(Node):
     def close(self) -> None:
         """Stop the stepping thread (a layout being prepared stops at its next solve)."""
         self._closed = True
-        if self._thread.is_alive():
-            self._thread.join(timeout=5)
+        if self._thread.is_alive():  # a step under way publishes nothing once closed; the
+            self._thread.join(timeout=1.5)  # process ends within 2 s of SIGTERM (a daemon)
 
 
 def _parser() -> OneLineParser:

@@ -79,6 +79,9 @@ class BagSession:
         self._log = log
         self.recording: Recording | None = None
         self.error = ""
+        #: every failure of the session (a bag that could not open or stopped early), and a
+        #: bag that closed with no message in it: the process's exit status tells of them
+        self.failures: list[str] = []
 
     def switch(self, path: str, topics: Sequence[TopicSpec],
                metadata: Mapping[str, str]) -> None:
@@ -97,6 +100,7 @@ class BagSession:
 
     def _failed(self, message: str) -> None:
         self.error = message
+        self.failures.append(message)
         self._log("error", f"{message}; recording stopped, publishing continues")
 
     def write(self, topic: str, data: bytes, log_time: int) -> None:
@@ -121,5 +125,9 @@ class BagSession:
         recording, self.recording = self.recording, None
         if recording is not None:
             recording.close()
+            if recording.error:
+                return  # said when it happened, and kept in failures
             self._log("info", f"bag closed: {recording.file_path} ({recording.messages} "
                               "messages)")
+            if not recording.messages:
+                self.failures.append(f"{recording.file_path} was closed with no message in it")

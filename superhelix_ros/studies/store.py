@@ -23,6 +23,7 @@ from typing import Any
 
 from ..model.errors import SuperhelixError
 from ..model.gait import GAIT_FIELDS
+from ..paths import refuse_special
 from .evaluate import COLUMNS, STATUSES
 
 __all__ = ["ResultStore", "read_rows"]
@@ -116,6 +117,7 @@ class ResultStore:
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
+        refuse_special(self.path, "the results file")  # before any lock file beside it
         if self.path.is_dir():
             raise SuperhelixError(f"the results file {self.path} is a directory: allowed a "
                                   "file path (new or a results file to resume)")
