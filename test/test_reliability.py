@@ -288,3 +288,30 @@ def test_the_swarm_node_warns_of_an_unknown_parameter(tmp_path):
                          capture_output=True, text=True, timeout=180)
     assert out.returncode == 0, out.stderr
     assert "ignoring unknown parameters cuont" in out.stderr
+
+
+# ------------------------------------------------------------------ memory
+def test_the_swarm_run_keeps_its_phases_on_the_step_grid_so_its_cache_stays_bounded():
+    """t = k dt: after an hour of steps the solves still fall on the first period's phases,
+    so the phase cache (an LU each) builds nothing new. The old t += dt drifted off the grid
+    after a few thousand steps (3 690 distinct phases in 200 000 steps: the node's memory
+    grew by 2-5 MB a step off the grid). The motion's step is replaced by one that notes the
+    phases it would solve at (no solve: the schedule is what is checked)."""
+    from superhelix_ros.model.interaction import _phase_key
+    from superhelix_ros.model.kinematics import GAUSS
+    from superhelix_ros.ros.swarm import SWARM_PARAMETERS, _Run
+
+    values = {k: default for k, (default, _) in SWARM_PARAMETERS.items()} | {"count": 1}
+    run = _Run(values)
+    solver = run.motion._solvers[0]
+    keys: set = set()
+
+    def noting(t, poses, dt):
+        keys.update(_phase_key(solver, t + g * dt) for g in GAUSS)
+        return poses
+
+    run.motion.step = noting
+    for _ in range(200_000):  # an hour of the node at 55 steps a second
+        run.step()
+    assert len(keys) == 2 * run.motion.steps_per_period
+    assert run.t == run.k * run.dt

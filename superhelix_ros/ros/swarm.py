@@ -153,6 +153,7 @@ class _Run:
         """Back to the start: t = 0, the start poses, a contact stop cleared."""
         self.motion.restart()
         self.poses = [s.pose for s in self.motion.starts]
+        self.k = 0  # steps since the start: t = k dt, never a sum of steps (see step)
         self.t = 0.0
         self.twists = [self.motion.alone(i, 0.0) for i in range(len(self.poses))]
         self.error = ""
@@ -161,7 +162,11 @@ class _Run:
         """One coupled step (the twists reported are those at the step's second Gauss point,
         the coupled solve nearest its end)."""
         self.poses = self.motion.step(self.t, self.poses, self.dt)
-        self.t += self.dt
+        # t = k dt, not t += dt: a sum's rounding drifts the phases off the step grid after a
+        # few thousand steps, and every drifted phase built a new cached response (an LU, 2-5
+        # MB: the node's memory grew without bound)
+        self.k += 1
+        self.t = self.k * self.dt
         self.twists = self.motion.last_twists
         self._measure_far_error()
 
