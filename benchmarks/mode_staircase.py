@@ -23,6 +23,8 @@ import numpy as np
 
 from superhelix_ros.compute_policy import use_compute_policy
 from superhelix_ros.model import Resolution, SuperhelixError, gait_from, make_solver
+from superhelix_ros.model.certify import RESIDUAL_SAFETY, ResidualLevel
+from superhelix_ros.model.resolution import panels_for
 from superhelix_ros.model.swimming import PERIOD, period_means, signals_of
 
 
@@ -40,6 +42,9 @@ def main() -> None:
     parser.add_argument("--top", type=float, default=5.0,
                         help="reference modes in units of pi w, 1.5-20 (at most 1500 modes)")
     parser.add_argument("--rows", type=int, default=30, help="truncations printed, 2-200")
+    parser.add_argument("--estimate", action="store_true",
+                        help="also the residual certificate's estimate at each M (a solve of "
+                             "each M on its own panels)")
     opts = parser.parse_args()
     for name, low, high in (("samples", 1, 64), ("top", 1.5, 20), ("rows", 2, 200)):
         if not low <= getattr(opts, name) <= high:
@@ -64,15 +69,38 @@ def main() -> None:
     ref = means[0]
     print(f"w = {gait.minor_waves:.2f} minor waves, pi w = {band:.1f} modes, steepness "
           f"r R^2 K = {gait.steepness:.2f}; reference {top} modes on {solver.disc.size} nodes")
-    print(f"{'M':>5s} {'M/(pi w)':>9s} {'U~ rel. error':>14s} {'eta rel. error':>15s}")
+    head = f"{'M':>5s} {'M/(pi w)':>9s} {'U~ rel. error':>14s} {'eta rel. error':>15s}"
+    print(head + (f" {'estimate':>9s} {'est/err':>8s}" if opts.estimate else ""))
+
     def error(value: float, exact: float) -> float:
         return abs(value - exact) / abs(exact) if exact else abs(value - exact)
 
+    below = 0
     for m, mean in sorted(zip([top, *ms], means, strict=True))[:-1]:
-        print(f"{m:5d} {m / band:9.2f} {error(mean.U_tilde, ref.U_tilde):14.1e} "
-              f"{error(mean.eta, ref.eta):15.1e}")
+        eu, ee = error(mean.U_tilde, ref.U_tilde), error(mean.eta, ref.eta)
+        line = f"{m:5d} {m / band:9.2f} {eu:14.1e} {ee:15.1e}"
+        if opts.estimate:
+            est = residual_estimate(gait, m, opts.samples)
+            below += est < max(eu, ee)
+            line += f" {est:9.1e} {est / max(eu, ee, 1e-300):8.2f}"
+        print(line)
     print("(errors are against the reference, whose own modes error is not included; "
           "absolute where the reference value is 0)")
+    if opts.estimate:
+        print(f"estimate: the residual certificate's modes component at M on its own panels "
+              f"(docs/model.md §3.7, x {RESIDUAL_SAFETY} as reported); below the true error "
+              f"at {below} of {len(ms)} rows")
+
+
+def residual_estimate(gait, modes: int, samples: int) -> float:
+    """The residual certificate's modes component for ``modes`` on their own panels (a solve
+    of its own: the rows above are truncations on the reference's nodes)."""
+    level = ResidualLevel(gait, Resolution(modes, panels_for(modes, gait.minor_waves)))
+
+    def rel(a, b) -> float:
+        return max(abs(a.U_tilde / b.U_tilde - 1), abs(a.eta / b.eta - 1))
+
+    return level.modes_estimate(samples, rel)[0]
 
 
 if __name__ == "__main__":

@@ -40,6 +40,7 @@ from .model import (
     swim,
 )
 from .model.accuracy import TOLERANCE, check_tolerance
+from .model.certify import CERTIFICATES, DEFAULT_CERTIFICATE
 from .model.head import MAX_HEAD_ASPECT, MAX_HEAD_RADIUS, Head
 from .model.loaded_motion import (
     MAX_PERIODS,
@@ -180,7 +181,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if load is not None:  # refuse a bad --periods before the solve
         args.periods = check_periods(10.0 if args.periods is None else args.periods)
     result = swim(gait, model=args.model, modes=args.modes, panels=args.panels,
-                  time_samples=args.time_samples, tol=args.tol)
+                  time_samples=args.time_samples, tol=args.tol, certificate=args.certificate)
     record = RunRecord.from_result(result, species=species)
     acc = result.accuracy
     motion = None if load is None else loaded_motion(result, load, args.periods)
@@ -263,15 +264,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return status
 
 
-def table_row(case: tuple[str, str], model: str = "sbt", tol: float = TOLERANCE
-              ) -> dict[str, Any]:
+def table_row(case: tuple[str, str], model: str = "sbt", tol: float = TOLERANCE,
+              certificate: str | None = None) -> dict[str, Any]:
     """One row of the species table: the preset ``case = (species, chirality)`` certified to
     ``tol``, with the published and converged reference values where they exist
     (docs/model.md §6)."""
     name, chi_name = case
     sp = SPECIES[name]
     chi = Chirality.parse(chi_name)
-    result = swim(preset(name, chi), model=model, tol=tol)
+    result = swim(preset(name, chi), model=model, tol=tol, certificate=certificate)
     rec = RunRecord.from_result(result, species=name).as_json()
     sign = chi.sign
     for source, key in (("published", "published"), ("converged", "reference")):
@@ -284,7 +285,8 @@ def table_row(case: tuple[str, str], model: str = "sbt", tol: float = TOLERANCE
 
 
 def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOLERANCE,
-               workers: int | None = None) -> list[dict[str, Any]]:
+               workers: int | None = None, certificate: str | None = None
+               ) -> list[dict[str, Any]]:
     """All species × both chiralities (:func:`table_row`), in the table's order, computed on
     a local process pool (``workers`` or every core; longest first, so that no worker idles
     at the end; one process: in this one, where the assembly uses the cores)."""
@@ -292,7 +294,7 @@ def table_rows(model: str, progress: ProgressBar | None = None, tol: float = TOL
     from .studies.runner import pool_map
 
     cases = [(name, chi.label) for name in species_names() for chi in Chirality]
-    work = partial(table_row, model=model, tol=tol)
+    work = partial(table_row, model=model, tol=tol, certificate=certificate)
     if (workers or os.cpu_count() or 1) <= 1:
         rows = []
         for k, case in enumerate(cases):
@@ -425,7 +427,7 @@ def cmd_table(args: argparse.Namespace) -> int:
     """``superhelix table``: the species table."""
     start = time.perf_counter()
     bar = ProgressBar(2 * len(SPECIES))
-    rows = table_rows(args.model, bar, args.tol)
+    rows = table_rows(args.model, bar, args.tol, certificate=args.certificate)
     bar.close()
     total = time.perf_counter() - start
     if args.json:
@@ -805,6 +807,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"relative tolerance of U~ and eta, 1e-12 to 0.5 (default "
                        f"{TOLERANCE:g})")
         p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+        p.add_argument("--certificate", choices=CERTIFICATES, default=DEFAULT_CERTIFICATE,
+                       help="residual: each resolution judged from its own solve (default); "
+                            "levels: by solving coarser ones (the earlier certificate, for "
+                            "comparison; docs/model.md §3.7)")
     res = sub.add_parser("resistance", help="6x6 resistance matrix of a rigid helix or of a "
                          "frozen gait",
                          description="The 6x6 resistance matrix R (rows: force and torque on "

@@ -226,11 +226,16 @@ def test_a_resistance_matrix_that_is_not_positive_definite_is_flagged_and_exits_
 
 def test_too_few_modes_to_truncate_are_never_reported_as_exact(capsys):
     code, out, err = run_cli(capsys, "simulate", "--species", "lygaeus", "--modes", "2",
-                             "--json")
+                             "--json", "--certificate", "levels")
     rec = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
     assert code == 1 and rec["converged"] is False and rec["error_estimate"] is None
     assert rec["accuracy"]["components"]["modes"] is None  # infinite: nothing bounds it
     assert "not converged" in err
+    # the residual certificate needs no truncation: it judges 2 modes, far off
+    code, out, err = run_cli(capsys, "simulate", "--species", "lygaeus", "--modes", "2",
+                             "--json")
+    rec = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert code == 1 and rec["converged"] is False and rec["error_estimate"] > 1.0
 
 
 def test_argparse_errors_are_one_line_naming_the_help_to_read():
@@ -247,7 +252,8 @@ def test_argparse_errors_are_one_line_naming_the_help_to_read():
 def test_a_filament_beyond_slender_body_theory_is_said_once_and_has_no_efficiency(capsys):
     # eps = 0.031 puts the first guess (127 modes) far beyond the definiteness limit (11):
     # the operator is not dissipative, the power negative, and an efficiency meaningless
-    code, out, err = run_cli(capsys, "simulate", "--species", "culicoides_melleus", "--a", "5")
+    code, out, err = run_cli(capsys, "simulate", "--species", "culicoides_melleus", "--a", "5",
+                             "--certificate", "levels")
     assert code == 1
     assert out.count("not dissipative at") == 1 and "; and" not in out
     assert "eta          0 %: the mean power <P> = -" in out

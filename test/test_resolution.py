@@ -20,22 +20,13 @@ from superhelix_ros.model import (
     species_names,
     swim,
 )
-from superhelix_ros.model.resolution import MAX_MODES, MAX_NODES
-from superhelix_ros.model.swimming import PERIOD, period_means, signals_of
+from superhelix_ros.model.certify import reference_means
 
 
 def _true_error(gait: Gait, result) -> float:
-    """Relative error (the larger of Ũ and η) against a much finer fixed solve: 1.3× the modes
-    with 1.5× the panels and at least 2.5 nodes per mode (Chebyshev panels: 1.5 are within
-    6e-7 of 5), twice the time samples; values only, no estimate of its own."""
-    res = result.resolution
-    modes = min(MAX_MODES, math.ceil(1.3 * res.modes))
-    panels = min(MAX_NODES // res.order, max(math.ceil(1.5 * res.panels),
-                                             math.ceil(2.5 * modes / res.order)))
-    solver = make_solver(gait, resolution=Resolution(modes, panels, res.order))
-    n = 2 * res.time_samples
-    sols = [solver.solve(PERIOD * k / n) for k in range(n)]
-    fine = period_means(signals_of(sols), solver.xi_par, solver.length0)
+    """Relative error (the larger of Ũ and η) against a much finer fixed solve
+    (:func:`~superhelix_ros.model.certify.reference_means`)."""
+    fine = reference_means(gait, result.resolution)
     return max(abs(result.U_tilde / fine.U_tilde - 1), abs(result.eta / fine.eta - 1))
 
 
@@ -114,7 +105,7 @@ def test_a_refinement_beyond_the_bounds_is_reported_not_raised(culicoides_same, 
     from superhelix_ros.model import certify
 
     monkeypatch.setattr(certify, "REFINE_MODES", 100.0)  # the next level needs 9900 modes
-    acc = swim(culicoides_same).accuracy
+    acc = swim(culicoides_same, certificate="levels").accuracy  # residual: one level is enough
     assert not acc.converged and "out of bounds" in acc.reason
     assert "modes <= 1500" in acc.reason and acc.modes > acc.tolerance
 
@@ -122,15 +113,15 @@ def test_a_refinement_beyond_the_bounds_is_reported_not_raised(culicoides_same, 
 def test_a_run_out_of_levels_reports_the_last_level_it_estimated(culicoides_same, monkeypatch):
     from superhelix_ros.model import certify
 
-    monkeypatch.setattr(certify, "MAX_LEVELS", 1)  # Culicoides (same) needs three
-    result = swim(culicoides_same)
+    monkeypatch.setattr(certify, "MAX_LEVELS", 1)  # Culicoides (same) needs three levels
+    result = swim(culicoides_same, certificate="levels")
     acc = result.accuracy
     assert not acc.converged and "not reached within 1 resolutions" in acc.reason
     (level,) = acc.history
     res = result.resolution  # that level's modes and panels (its time samples may double)
     assert (res.modes, res.panels) == (level["resolution"]["modes"], level["resolution"]["panels"])
     assert acc.modes == level["modes"] and None not in acc.components().values()
-    fixed = swim(culicoides_same, resolution=res)
+    fixed = swim(culicoides_same, resolution=res, certificate="levels")
     assert (result.U_tilde, result.eta) == (fixed.U_tilde, fixed.eta)
     assert len(result.signals.t) == res.time_samples
 

@@ -226,12 +226,16 @@ def test_force_density_scales_with_viscosity(culicoides):
     assert np.allclose(f2, 2 * f1)
 
 
-def test_a_refined_solve_offers_one_provisional_result_on_the_way():
-    gait = preset("culicoides_melleus", "same")  # 99 modes first, certified at about 170
+@pytest.mark.parametrize("certificate, tol", [("levels", 1e-4), ("residual", 1e-7)])
+def test_a_refined_solve_offers_one_provisional_result_on_the_way(certificate, tol):
+    """Culicoides (same) is refined in modes: from 99 modes to about 170 under the levels
+    certificate at 1e-4, from 116 under the residual one at 1e-7."""
+    gait = preset("culicoides_melleus", "same")
     offers = []
-    final = swim(gait, provisional=offers.append)
+    final = swim(gait, provisional=offers.append, certificate=certificate, tol=tol)
     (early,) = offers
-    assert early.accuracy.reason.startswith("provisional, refining to 0.0001")
+    assert early.accuracy.reason.startswith(f"provisional, refining to {tol:g}")
+    assert early.accuracy.certificate == certificate
     assert not early.accuracy.converged and early.accuracy.estimate <= 1e-2
     assert early.resolution.modes < final.resolution.modes and final.accuracy.converged
     assert abs(early.U_tilde / final.U_tilde - 1) <= 1e-2
@@ -243,7 +247,16 @@ def test_a_gait_certified_at_its_first_resolution_offers_nothing_provisional():
     assert result.accuracy.converged and result.accuracy.levels == 1 and offers == []
 
 
-def test_the_runtime_starts_on_the_provisional_gait_and_certifies_it_in_place():
+@pytest.fixture
+def levels_default(monkeypatch):
+    """The levels certificate by default: Culicoides (same) then needs three resolutions, so
+    the runtime meets a provisional gait (the residual one certifies it at its first)."""
+    from superhelix_ros.model import certify
+
+    monkeypatch.setattr(certify, "DEFAULT_CERTIFICATE", "levels")
+
+
+def test_the_runtime_starts_on_the_provisional_gait_and_certifies_it_in_place(levels_default):
     """The swimmer moves as soon as a provisional gait exists; the certified one replaces it
     without a reset and without counting as a gait change (docs/ros.md)."""
     release = threading.Event()
@@ -285,7 +298,8 @@ def test_a_start_up_solve_that_fails_raises_its_own_error():
         SwimmerRuntime(validate(defaults()), prepare_gait=broken)
 
 
-def test_a_provisional_gait_whose_refinement_fails_says_so_and_can_be_asked_again():
+def test_a_provisional_gait_whose_refinement_fails_says_so_and_can_be_asked_again(
+        levels_default):
     from superhelix_ros.model import ResolutionError
 
     calls, release = [], threading.Event()

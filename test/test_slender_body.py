@@ -101,13 +101,21 @@ def test_definiteness_limit_is_where_the_tangential_eigenvalue_changes_sign():
 
 
 def test_thick_filament_converges_beyond_the_definiteness_limit():
-    """ε ≈ 0.015: the limit is 23 modes, the certified solve goes beyond it and agrees with a
-    solve at twice its modes, panels and time samples (docs/model.md §3)."""
+    """ε ≈ 0.015: the limit is 23 modes. The residual certificate judges its modes on a fine
+    space beyond the limit; the levels certificate goes beyond it itself. Both agree
+    with a solve at twice their modes, panels and time samples (docs/model.md §3)."""
     gait = Gait.from_fields("same", R=1.10, K=0.327, r=0.0737, N=1, a=0.307, c=0)
     limit = definiteness_limit(gait.epsilon)
-    result = swim(gait)
+    for certificate in ("residual", "levels"):
+        result = swim(gait, certificate=certificate)
+        res = result.resolution
+        assert result.accuracy.converged and result.accuracy.certificate == certificate
+        assert res.modes > limit or certificate == "residual"
+        _agrees_with_twice_the_resolution(gait, result)
+
+
+def _agrees_with_twice_the_resolution(gait, result):
     res = result.resolution
-    assert res.modes > limit and result.accuracy.converged
     fine = swim(gait, resolution=Resolution(2 * res.modes, 2 * res.panels,
                                             time_samples=2 * res.time_samples))
     assert result.U_tilde == pytest.approx(fine.U_tilde, rel=1e-4)

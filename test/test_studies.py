@@ -368,7 +368,7 @@ def test_a_worker_that_dies_is_one_error_saying_what_to_do():
         list(pool_map(_die, [1, 2], workers=2, after_crash="run it again"))
 
 
-def _case_row(case, model="sbt", tol=1e-4) -> dict:
+def _case_row(case, model="sbt", tol=1e-4, certificate=None) -> dict:
     return {"species": case[0], "chirality": case[1], "pid": os.getpid()}
 
 

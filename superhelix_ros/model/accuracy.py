@@ -53,6 +53,8 @@ class Accuracy:
     adaptive: bool = True
     reason: str | None = None
     history: tuple[dict[str, Any], ...] = field(default=(), compare=False)
+    #: which certificate judged the result (``residual`` or ``levels``, docs/model.md §3.7)
+    certificate: str = "levels"
 
     @property
     def estimate(self) -> float:
@@ -84,4 +86,5 @@ class Accuracy:
         """JSON-ready form."""
         return {"estimate": self.estimate, "tolerance": self.tolerance,
                 "converged": self.converged, "components": self.components(),
-                "levels": self.levels, "adaptive": self.adaptive, "reason": self.reason}
+                "levels": self.levels, "adaptive": self.adaptive, "reason": self.reason,
+                "certificate": self.certificate}

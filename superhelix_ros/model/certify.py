@@ -40,20 +40,25 @@ from fractions import Fraction
 import numpy as np
 
 from .accuracy import TOLERANCE, Accuracy, check_tolerance, relative_change
-from .errors import ResolutionError
+from .errors import ResolutionError, SuperhelixError
 from .filament import FilamentSolver, Solution
 from .gait import Gait
+from .residual import SWEEPS, corrected_solutions, fine_resolution
 from .resolution import (
     MAX_MODES,
+    MAX_NODES,
+    MAX_TIME_SAMPLES,
     Resolution,
     default_resolution,
     definiteness_limit,
     panels_for,
+    staircase_resolution,
 )
 from .solvers import make_solver, solver_class
 from .swimming import PERIOD, PeriodMeans, SwimResult, body_mean_velocity, period_means, signals_of
 
-__all__ = ["swim", "COARSE_MODES", "COARSE_PANELS", "MAX_LEVELS"]
+__all__ = ["swim", "COARSE_MODES", "COARSE_PANELS", "MAX_LEVELS", "CERTIFICATES",
+           "DEFAULT_CERTIFICATE", "ResidualLevel", "reference_means"]
 
 COARSE_MODES = (0.85, 0.7)
 COARSE_PANELS = 0.85
@@ -71,7 +76,20 @@ PROVISIONAL_TOLERANCE = 1e-2
 #: does not swim has no relative error).
 SPEED_FLOOR = 1e-9
 
+#: The certificates: ``residual`` judges each level from its own solve (:mod:`.residual`),
+#: ``levels`` by solving coarser ones (the module docstring).
+CERTIFICATES = ("residual", "levels")
+DEFAULT_CERTIFICATE = "residual"
+#: The residual estimate fell below the true error on a plateau by up to 1/0.75 on the gaits
+#: it was measured on (docs/model.md §3.7): it is reported multiplied by this.
+RESIDUAL_SAFETY = 1.3
+
 Progress = Callable[[str], None]
+
+
+class _Unreliable(Exception):
+    """The residual estimate cannot judge this gait (its sweeps do not contract, or its fine
+    modes pass the definiteness limit): the levels certificate takes over."""
 
 
 class _Level:
@@ -198,6 +216,8 @@ class _Certifier:
         ``res`` itself (then the result moves to 2n samples, unless the time samples are
         ``fixed`` by the caller)."""
         n = res.time_samples
+        if 2 * n > MAX_TIME_SAMPLES:  # no doubling within the bounds: nothing bounds it
+            return res, fine, math.inf
         if self.model == "sbt" and res.modes <= self.limit:
             probe = Resolution(max(2, math.ceil(PROBE * res.modes)),
                                max(1, math.ceil(PROBE * res.panels)), res.order, n)
@@ -212,6 +232,129 @@ class _Certifier:
         if fixed:
             return res, fine, self.change(double, fine, speed)
         return replace(res, time_samples=2 * n), double, self.change(double, fine, speed)
+
+
+class ResidualLevel:
+    """One spatial resolution under the residual certificate: its solver, the fine solver
+    that judges it, and per period fraction the solve (with its corrected sweeps where the
+    modes were judged on it)."""
+
+    has_modes = True
+    truncations = ()
+
+    def __init__(self, gait: Gait, res: Resolution) -> None:
+        self.res = res
+        self.solver: FilamentSolver = make_solver(gait, resolution=res)
+        self.fine = make_solver(gait, resolution=fine_resolution(res, gait.minor_waves))
+        self._plain: dict[Fraction, Solution] = {}
+        self._corrected: dict[Fraction, object] = {}
+        #: the time samples the modes were first judged on (None before)
+        self.judged_on: int | None = None
+
+    def _note(self, progress: Progress | None, k: int, n: int, judged: bool) -> None:
+        if progress is not None:
+            judge = f" (judged on {self.fine.resolution.modes})" if judged else ""
+            progress(f"modes {self.res.modes} panels {self.res.panels}{judge}: t {k + 1}/{n}")
+
+    def corrected(self, n: int, progress: Progress | None) -> list:
+        """The :class:`~.residual.Corrected` solves at ``t_k = 2πk/n``."""
+        if self.judged_on is None:
+            self.judged_on = n
+        out = []
+        for k in range(n):
+            key = Fraction(k, n)
+            if key not in self._corrected:
+                self._corrected[key] = corrected_solutions(self.solver, self.fine,
+                                                           PERIOD * float(key))
+                self._plain[key] = self._corrected[key].solution
+                self._note(progress, k, n, True)
+            out.append(self._corrected[key])
+        return out
+
+    def solutions(self, n: int, progress: Progress | None) -> list[list[Solution]]:
+        """The solutions at ``t_k = 2πk/n``, as ``[solution]`` per sample (as :class:`_Level`);
+        samples not judged are plain solves."""
+        out = []
+        for k in range(n):
+            key = Fraction(k, n)
+            if key not in self._plain:
+                self._plain[key] = self.solver.solve(PERIOD * float(key))
+                self._note(progress, k, n, False)
+            out.append([self._plain[key]])
+        return out
+
+    def means(self, n: int, which: int, progress: Progress | None) -> PeriodMeans:
+        """Period means of the solutions (``which`` 0) or of the ``which``-th sweep's."""
+        sols = ([s[0] for s in self.solutions(n, progress)] if which == 0 else
+                [c.sweeps[which - 1] for c in self.corrected(n, progress)])
+        return period_means(signals_of(sols), self.solver.xi_par, self.solver.length0)
+
+
+    def modes_estimate(self, n: int, change: Callable[[PeriodMeans, PeriodMeans], float],
+                       progress: Progress | None = None) -> tuple[float, float, float]:
+        """(estimate, change, settle) on n samples: ``change`` from the result to the last
+        sweep, ``settle`` between the last two sweeps, estimate their sum × RESIDUAL_SAFETY
+        (:mod:`.residual`); the sweeps contract when ``settle <= change / 2``."""
+        self.corrected(n, progress)
+        result = self.means(n, 0, None)
+        last = self.means(n, SWEEPS, None)
+        to_last, settle = change(result, last), change(self.means(n, SWEEPS - 1, None), last)
+        return RESIDUAL_SAFETY * (to_last + settle), to_last, settle
+
+
+class _ResidualCertifier(_Certifier):
+    """The refinement loop of :func:`swim` with the residual certificate: the modes component
+    is the one-solve estimate of :mod:`.residual` (it covers the quadrature too: the residual
+    is taken on a finer quadrature), the time component as the levels certificate's."""
+
+    def level(self, res: Resolution, truncate: bool = True):
+        if not truncate:  # the time probe: plain solves
+            return super().level(res, truncate)
+        key = (res.modes, res.panels, True)
+        if key not in self._levels:
+            self._levels[key] = ResidualLevel(self.gait, res)
+        return self._levels[key]
+
+    def estimate(self, res: Resolution, skip: frozenset[str], early: bool,
+                 previous: tuple[PeriodMeans, int] | None = None
+                 ) -> tuple[Resolution, PeriodMeans, dict[str, float | None], float]:
+        n = res.time_samples
+        level = self.level(res)
+        # the modes are judged on the samples they were first judged on: a refinement of the
+        # time samples alone adds plain solves (the modes error is the same function of t)
+        judged = level.judged_on or n
+        first = level.corrected(judged, self.progress)
+        speed = float(np.sqrt(np.mean([c.solution.U @ c.solution.U for c in first])))
+        estimate, change, settle = level.modes_estimate(
+            judged, lambda a, b: self.change(a, b, speed))
+        fine = level.means(n, 0, self.progress)
+        sols = level.solutions(n, None)
+        rcond = min(s[0].rcond for s in sols)
+        if settle > 0.5 * change and estimate > self.tol / 40:
+            raise _Unreliable(f"its two-level sweeps do not contract ({settle:.1e} between the "
+                              f"last two against {change:.1e})")
+        if estimate > 1.0 and "modes" not in skip:  # no converging method is that far off
+            raise _Unreliable(f"its sweeps move the result by more than itself ({estimate:.1e})")
+        comps: dict[str, float | None] = {"modes": estimate, "panels": None, "time": None}
+        if early and "modes" not in skip and comps["modes"] > self.tol:
+            return res, fine, comps, rcond
+        res, fine, comps["time"] = self.time_change(res, fine, speed, "time" in skip)
+        return res, fine, comps, rcond
+
+
+def reference_means(gait: Gait, res: Resolution) -> PeriodMeans:
+    """A much finer fixed solve than ``res``, to measure a certified result's true error
+    (tests and benchmarks; values only, no estimate): the larger of 1.3× the modes and the
+    modes plus 2πw (the next two harmonics of the minor wave), 1.5× the panels and at least
+    2.5 nodes per mode, twice the time samples."""
+    modes = min(MAX_MODES, max(math.ceil(1.3 * res.modes),
+                               res.modes + math.ceil(2 * math.pi * gait.minor_waves)))
+    panels = min(MAX_NODES // res.order, max(math.ceil(1.5 * res.panels),
+                                             math.ceil(2.5 * modes / res.order)))
+    solver = make_solver(gait, resolution=Resolution(modes, panels, res.order))
+    n = 2 * res.time_samples
+    sols = [solver.solve(PERIOD * k / n) for k in range(n)]
+    return period_means(signals_of(sols), solver.xi_par, solver.length0)
 
 
 def _coarser_modes(history: list[dict], modes: int) -> tuple[PeriodMeans, int] | None:
@@ -265,7 +408,8 @@ def _not_dissipative(cert: _Certifier, res: Resolution) -> str | None:
 def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None,
          modes: int | None = None, panels: int | None = None, time_samples: int | None = None,
          tol: float = TOLERANCE, progress: Progress | None = None,
-         provisional: Callable[[SwimResult], None] | None = None) -> SwimResult:
+         provisional: Callable[[SwimResult], None] | None = None,
+         certificate: str | None = None) -> SwimResult:
     """Mean swimming of a gait (docs/model.md §4) certified to the relative tolerance ``tol``
     in Ũ and η (docs/model.md §3): the c = 0 period sampled and solved, the lab screw ``g_T``
     integrated with Magnus steps, its exact long-time mean velocity, ``η = ξ∥ L Ũ² / ⟨P⟩``, and
@@ -276,10 +420,34 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     with a short note after every solve. ``provisional`` is called once, with the result of
     the first level whose known components are within :data:`PROVISIONAL_TOLERANCE` when that
     level is not yet the answer (its accuracy gives the reason "provisional, refining to …";
-    nothing is solved twice).
+    nothing is solved twice). ``certificate``: one of :data:`CERTIFICATES` (default
+    :data:`DEFAULT_CERTIFICATE`); the residual certificate hands a gait it cannot judge (its
+    sweeps do not contract, or its fine modes pass the definiteness limit) to the levels
+    certificate, which says so in the accuracy's ``certificate``.
     """
     tol = check_tolerance(tol)
     solver_class(model)
+    certificate = DEFAULT_CERTIFICATE if certificate is None else certificate
+    if certificate not in CERTIFICATES:
+        raise SuperhelixError(f"certificate = {certificate!r:.60}: allowed "
+                              f"{', '.join(CERTIFICATES)}")
+    args = dict(model=model, resolution=resolution, modes=modes, panels=panels,
+                time_samples=time_samples, tol=tol, progress=progress)
+    if certificate == "residual" and model == "sbt":
+        try:
+            return _swim(gait, certificate="residual", provisional=provisional, **args)
+        except _Unreliable as why:
+            result = _swim(gait, certificate="levels", provisional=provisional, **args)
+            return replace(result, accuracy=replace(
+                result.accuracy, certificate=f"levels (the residual estimate cannot judge this "
+                                             f"gait: {why})"))
+    return _swim(gait, certificate="levels", provisional=provisional, **args)
+
+
+def _swim(gait: Gait, *, model: str, resolution: Resolution | None, modes: int | None,
+          panels: int | None, time_samples: int | None, tol: float, progress: Progress | None,
+          provisional: Callable[[SwimResult], None] | None, certificate: str) -> SwimResult:
+    """:func:`swim` with one certificate (``_Unreliable`` from the residual one)."""
     start = time.perf_counter()
     if resolution is not None:
         fixed = frozenset({"modes", "panels", "time"})
@@ -288,9 +456,14 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
         fixed = frozenset(name for name, value in
                           (("modes", modes), ("panels", panels), ("time", time_samples))
                           if value is not None)
-        res = default_resolution(gait.minor_waves, gait.steepness, modes=modes, panels=panels,
-                                 time_samples=time_samples)
-    cert = _Certifier(gait, model, tol, progress)
+        if certificate == "residual":
+            res = staircase_resolution(gait.minor_waves, gait.r * gait.R, modes=modes,
+                                       panels=panels, time_samples=time_samples)
+        else:
+            res = default_resolution(gait.minor_waves, gait.steepness, modes=modes,
+                                     panels=panels, time_samples=time_samples)
+    cert = (_ResidualCertifier if certificate == "residual" else _Certifier)(
+        gait, model, tol, progress)
     history: list[dict] = []
     reason = None
     for count in range(1, MAX_LEVELS + 1):
@@ -338,7 +511,8 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
             note = (f"provisional, refining to {tol:g}"
                     + (f" ({', '.join(unknown)} not yet estimated)" if unknown else ""))
             accuracy = Accuracy(tol, comps["modes"], comps["panels"], comps["time"],
-                                levels=len(history), adaptive=True, reason=note)
+                                levels=len(history), adaptive=True, reason=note,
+                                certificate=certificate)
             provisional(_result(gait, model, cert.level(res), res, means, accuracy, start))
             provisional = None
         if count == MAX_LEVELS:  # the result stays the last level estimated
@@ -360,7 +534,7 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     accuracy = Accuracy(tol, comps["modes"], comps["panels"], comps["time"],
                         levels=len(history), adaptive=len(fixed) < 3, reason=reason,
                         history=tuple({k: v for k, v in e.items() if k != "means"}
-                                      for e in history))
+                                      for e in history), certificate=certificate)
     return _result(gait, model, cert.level(res), res, means, accuracy, start)
 
 

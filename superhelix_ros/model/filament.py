@@ -164,13 +164,20 @@ class FilamentSolver(ABC):
         """The force densities of the rigid modes, the deformation and (with a head) the
         head's unit flows, and their projections ``∫ F[.]·V_i ds`` on the rigid modes."""
         force = self.force_operator(snap) if force is None else force
-        modes = rigid_modes(snap.X)
-        parts = [modes, snap.Xdot[:, :, None]]
-        if self.head is not None:
-            parts.append(head_flow_fields(snap.X, self.head_centre, self.head))
-        forces = force(np.concatenate(parts, axis=2))
+        fields = self.velocity_fields(snap)
+        modes = fields[:, :, :6]
+        forces = force(fields)
         proj = np.einsum("q,qai,qaj->ij", snap.w, modes, forces)
         return modes, forces, proj
+
+    def velocity_fields(self, snap: Snapshot) -> np.ndarray:
+        """The velocity fields whose force responses close the swimming problem, (Q, 3, k):
+        the six rigid modes, the deformation ``∂X/∂t`` and (with a head) the head's six unit
+        flows."""
+        parts = [rigid_modes(snap.X), snap.Xdot[:, :, None]]
+        if self.head is not None:
+            parts.append(head_flow_fields(snap.X, self.head_centre, self.head))
+        return np.concatenate(parts, axis=2)
 
     def _head_response(self, snap: Snapshot, forces: np.ndarray, proj: np.ndarray
                        ) -> HeadBalance | None:
@@ -228,6 +235,11 @@ class FilamentSolver(ABC):
         snap = self.snapshot(t)
         ops = self.force_operators(snap, (self.resolution.modes, *truncations))
         return [self._solve(snap, force, rcond, load) for force, rcond in ops]
+
+    def solve_snapshot(self, snap: Snapshot, force, rcond: float = 1.0) -> Solution:
+        """Free swimming at the snapshot with a given force operator ``v ↦ f`` on its nodes
+        (e.g. one whose responses were corrected by an error estimate)."""
+        return self._solve(snap, force, rcond, None)
 
     def _solve(self, snap: Snapshot, force, rcond: float, load: np.ndarray | None
                ) -> Solution:

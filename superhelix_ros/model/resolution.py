@@ -18,7 +18,8 @@ from .errors import ResolutionError
 from .quadrature import log_eigenvalues
 from .slenderness import log_parameter
 
-__all__ = ["Resolution", "definiteness_limit", "default_resolution", "panels_for"]
+__all__ = ["Resolution", "definiteness_limit", "default_resolution", "staircase_resolution",
+           "panels_for"]
 
 #: First-guess modes ``M = MODES_BASE + MODES_PER_WAVE · w · (1 + STEEPNESS_GAIN · β)`` for w
 #: minor waves and binormal steepness ``β = r R² K`` (every species preset is within 1e-3 of its
@@ -26,6 +27,14 @@ __all__ = ["Resolution", "definiteness_limit", "default_resolution", "panels_for
 MODES_BASE = 25
 MODES_PER_WAVE = 4.5
 STEEPNESS_GAIN = 0.08
+#: The residual certificate's first guess: ``M = ⌈(k + STAIRCASE_MARGIN) πw⌉`` past the step of
+#: the k-th minor-wave harmonic (docs/model.md §3.7), k = 2, or 3 when the minor wave's
+#: steepness ``r R`` exceeds ``THIRD_HARMONIC_STEEPNESS``; at least ``STAIRCASE_BASE``. On 46
+#: gaits below the definiteness limit it lands at or above the M at which the error first
+#: stays below 1e-4 in 40, at most 0.66 πw short in the others, 1.18× above it on average.
+STAIRCASE_MARGIN = 0.25
+THIRD_HARMONIC_STEEPNESS = 2.1
+STAIRCASE_BASE = 20
 #: Quadrature: at least ``PANELS_PER_WAVE`` panels per minor wave and ``NODES_PER_MODE`` nodes
 #: per Legendre mode, each panel of ``PANEL_ORDER`` Gauss nodes, the panels at Chebyshev points
 #: (:func:`~.quadrature.graded_breaks`).
@@ -49,6 +58,8 @@ RCOND_MIN = 1e-11
 MAX_MODES = 1500
 #: Largest number of quadrature nodes.
 MAX_NODES = 6000
+#: Largest number of time samples per period.
+MAX_TIME_SAMPLES = 256
 
 
 @dataclass(frozen=True)
@@ -63,7 +74,7 @@ class Resolution:
 
     def __post_init__(self) -> None:
         limits = (("modes", 2, MAX_MODES), ("panels", 1, MAX_NODES // PANEL_ORDER),
-                  ("order", 2, 64), ("time_samples", 1, 256))
+                  ("order", 2, 64), ("time_samples", 1, MAX_TIME_SAMPLES))
         for name, low, high in limits:
             value = getattr(self, name)
             if (isinstance(value, bool) or not isinstance(value, int) or value < low
@@ -107,8 +118,27 @@ def default_resolution(minor_waves: float, steepness: float = 0.0, modes: int | 
     (overrides win): ``M = MODES_BASE + MODES_PER_WAVE · w · (1 + STEEPNESS_GAIN · β)``,
     panels from :func:`panels_for`, :data:`TIME_SAMPLES` per period. A gait whose first guess
     exceeds :data:`MAX_MODES` raises ResolutionError naming the bound."""
+    need = MODES_BASE + MODES_PER_WAVE * minor_waves * (1.0 + STEEPNESS_GAIN * steepness)
+    return _first_resolution(need, minor_waves, modes, panels, time_samples)
+
+
+def staircase_resolution(minor_waves: float, minor_steepness: float,
+                         modes: int | None = None, panels: int | None = None,
+                         time_samples: int | None = None) -> Resolution:
+    """The residual certificate's first guess (overrides win): ``M = ⌈(k + 0.25) πw⌉``, k = 2
+    harmonics of the minor wave, 3 when its steepness ``r R`` exceeds
+    :data:`THIRD_HARMONIC_STEEPNESS` (module constants), panels and time samples as
+    :func:`default_resolution`."""
+    k = 3 if minor_steepness > THIRD_HARMONIC_STEEPNESS else 2
+    need = max(STAIRCASE_BASE, (k + STAIRCASE_MARGIN) * math.pi * minor_waves)
+    return _first_resolution(need, minor_waves, modes, panels, time_samples)
+
+
+def _first_resolution(need: float, minor_waves: float, modes: int | None,
+                      panels: int | None, time_samples: int | None) -> Resolution:
+    """The resolution of ``modes``, or of ``need`` modes rounded up (ResolutionError naming
+    the bound beyond :data:`MAX_MODES`), panels from :func:`panels_for`."""
     if modes is None:
-        need = MODES_BASE + MODES_PER_WAVE * minor_waves * (1.0 + STEEPNESS_GAIN * steepness)
         if not need <= MAX_MODES:
             raise ResolutionError(
                 f"this gait needs about {need:.3g} Legendre modes ({minor_waves:.4g} minor "

@@ -20,7 +20,7 @@ from .quadrature import legendre_table, log_eigenvalues
 from .resolution import RCOND_MIN
 from .workers import map_in_threads
 
-__all__ = ["SbtSolver"]
+__all__ = ["SbtSolver", "kernel_rows", "pair_tangents"]
 
 #: Elements of one temporary kernel block (rows of whole panels, at least one panel: up to
 #: 7·Q·12 elements, 0.5 M at the 6000-node bound): memory stays bounded and the block stays
@@ -29,6 +29,46 @@ _BLOCK_ELEMENTS = 1 << 18
 #: Below this ``Q² M`` a system is assembled in one thread (threads cost more than they gain).
 _THREADED_WORK = 1 << 22
 _PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+
+
+def pair_tangents(snap: Snapshot) -> np.ndarray:
+    """``t_a t_b`` at the nodes for each pair of :data:`_PAIRS`, shape (6, Q)."""
+    return np.stack([snap.tangent[:, a] * snap.tangent[:, b] for a, b in _PAIRS])
+
+
+def kernel_rows(snap: Snapshot, tt: np.ndarray, lo: int, hi: int, p: int
+                ) -> tuple[slice, np.ndarray]:
+    """The remainder kernel between target nodes ``lo:hi`` (whole panels of ``p`` nodes) and
+    every node, off the targets' own panels (0 there: the split rules take it): the δ kernel
+    ``1/|R| - 1/|Δs|`` and the six pair kernels ``R_a R_b/|R|³ - t_a t_b/|Δs|`` (t at the
+    target), as ``(rows, kern[7, hi - lo, Q])``. ``tt`` is :func:`pair_tangents`."""
+    X, s = snap.X, snap.s
+    q = X.shape[0]
+    rows, b = slice(lo, hi), hi - lo
+    # the rows' own-panel entries (node i is in panel i // p: Discretisation.build)
+    first = (lo + np.arange(b)) // p * p
+    own = (np.repeat(np.arange(b), p), (first[:, None] + np.arange(p)).ravel())
+    comp = [X[None, :, a] - X[rows, a, None] for a in range(3)]
+    inv = comp[0] * comp[0]
+    inv += comp[1] * comp[1]
+    inv += comp[2] * comp[2]
+    inv[own] = 1.0
+    np.sqrt(inv, out=inv)
+    np.divide(1.0, inv, out=inv)
+    invs = np.abs(s[None, :] - s[rows, None])
+    invs[own] = 1.0
+    np.divide(1.0, invs, out=invs)
+    inv3 = inv * inv
+    inv3 *= inv
+    kern = np.empty((7, b, q))
+    np.subtract(inv, invs, out=kern[0])
+    for k, (a, c) in enumerate(_PAIRS, start=1):
+        np.multiply(comp[a], comp[c], out=kern[k])
+        kern[k] *= inv3
+        np.multiply(tt[k - 1, rows, None], invs, out=inv)  # inv is free again
+        kern[k] -= inv
+    kern[:, own[0], own[1]] = 0.0
+    return rows, kern
 
 
 class SbtSolver(FilamentSolver):
@@ -59,40 +99,15 @@ class SbtSolver(FilamentSolver):
         # (t at the row node); on the own panel the remainder on the split rules; and the local
         # terms (c0 + 2 - L_n) P_n (δ) and (c0 - 2 - L_n) t_a t_b P_n (pairs)
         H = np.empty((7, q, M))
-        tt = np.stack([snap.tangent[:, a] * snap.tangent[:, b] for a, b in _PAIRS])
+        tt = pair_tangents(snap)
         Z = (self.c0 - 2.0 - self._Ln)[None, :] * P
         local_delta = (self.c0 + 2.0 - self._Ln)[None, :]
         p = d.order
         rows_per = max(1, _BLOCK_ELEMENTS // (7 * q * p)) * p  # whole panels (_local_block)
-        X, s = snap.X, snap.s
 
         def fill(lo: int) -> None:
-            hi = min(q, lo + rows_per)
-            rows, b = slice(lo, hi), hi - lo
-            # the rows' own-panel entries (node i is in panel i // p: Discretisation.build),
-            # integrated on the split rules instead
-            first = (lo + np.arange(b)) // p * p
-            own = (np.repeat(np.arange(b), p), (first[:, None] + np.arange(p)).ravel())
-            comp = [X[None, :, a] - X[rows, a, None] for a in range(3)]
-            inv = comp[0] * comp[0]
-            inv += comp[1] * comp[1]
-            inv += comp[2] * comp[2]
-            inv[own] = 1.0
-            np.sqrt(inv, out=inv)
-            np.divide(1.0, inv, out=inv)
-            invs = np.abs(s[None, :] - s[rows, None])
-            invs[own] = 1.0
-            np.divide(1.0, invs, out=invs)
-            inv3 = inv * inv
-            inv3 *= inv
-            kern = np.empty((7, b, q))
-            np.subtract(inv, invs, out=kern[0])
-            for k, (a, c) in enumerate(_PAIRS, start=1):
-                np.multiply(comp[a], comp[c], out=kern[k])
-                kern[k] *= inv3
-                np.multiply(tt[k - 1, rows, None], invs, out=inv)  # inv is free again
-                kern[k] -= inv
-            kern[:, own[0], own[1]] = 0.0
+            rows, kern = kernel_rows(snap, tt, lo, min(q, lo + rows_per), p)
+            b = rows.stop - rows.start
             H[:, rows] = (kern.reshape(-1, q) @ Pw).reshape(7, b, M)
             H[0, rows] += local_delta * P[rows]
             H[1:, rows] += self._local_block(snap, rows, P) + tt[:, rows, None] * Z[None, rows]
@@ -119,11 +134,21 @@ class SbtSolver(FilamentSolver):
         """Own-panel part of the remainder kernel on the split rules, as ``B[pair, i, n]`` =
         ``∫_{own panel} G_pair(s_i, s~) P_n(s~) ds~`` (f interpolated from the panel's nodes),
         for ``rows`` made of whole panels (node i is in panel i // p)."""
-        d = self.disc
         M = self.resolution.modes
-        p = d.order
+        p = self.disc.order
         if rows.start % p or (rows.stop - rows.start) % p:
             raise ValueError(f"rows {rows.start}:{rows.stop} are not whole panels of {p} nodes")
+        W = self.own_panel_weights(snap, rows)  # (i, pair, j)
+        nb = W.shape[0]
+        # one product per panel: its p rows × 6 pairs against the panel's p nodes
+        B = np.matmul(W.reshape(-1, p * 6, p), P[rows].reshape(-1, p, M))
+        return B.reshape(nb, 6, M).transpose(1, 0, 2)
+
+    def own_panel_weights(self, snap: Snapshot, rows: slice) -> np.ndarray:
+        """``W[i, pair, j]``: the remainder kernel of each pair (δ folded into the diagonal
+        pairs) integrated over node i's own panel on its split rules, against the Lagrange
+        basis of that panel's node j (f interpolated from the panel's p nodes, degree p - 1)."""
+        d = self.disc
         sp = d.split_nodes[rows]
         nb, nk = sp.shape
         Xl, dXl, _ = self.curve.evaluate(sp, snap.t)
@@ -141,19 +166,29 @@ class SbtSolver(FilamentSolver):
                 g += 1.0 / dist - 1.0 / ds
             Gw[:, k] = g * w_l
         # f on the split nodes from its values on the panel's own nodes (degree p - 1)
-        W = Gw @ d.split_interpolation(rows)  # (i, pair, j)
-        # one product per panel: its p rows × 6 pairs against the panel's p nodes
-        B = np.matmul(W.reshape(-1, p * 6, p), P[rows].reshape(-1, p, M))
-        return B.reshape(nb, 6, M).transpose(1, 0, 2)
+        return Gw @ d.split_interpolation(rows)
 
     def force_operators(self, snap: Snapshot, modes: Sequence[int]) -> list[ForceOperator]:
         """``v ↦ f``: project v on the first m test functions, solve the leading 3m × 3m block
         of the Galerkin system, evaluate f, for each m in ``modes`` (one
         :class:`~.blocklu.LeadingBlockLU` for all). Raises ResolutionError when a system's
         reciprocal condition number is below :data:`RCOND_MIN`."""
-        full, P = self.galerkin_matrix(snap)
-        lu = LeadingBlockLU(full, [3 * m for m in modes])
+        lu, P = self.factorise(snap, modes)
         return [self._operator(lu, m, P[:, :m], snap.w) for m in modes]
+
+    def factorise(self, snap: Snapshot, modes: Sequence[int] = ()
+                  ) -> tuple[LeadingBlockLU, np.ndarray]:
+        """The assembled Galerkin system factorised for itself and its leading blocks of
+        ``modes`` (:class:`~.blocklu.LeadingBlockLU`), and the Legendre table at the nodes."""
+        full, P = self.galerkin_matrix(snap)
+        sizes = [3 * m for m in modes] or [3 * self.resolution.modes]
+        return LeadingBlockLU(full, sizes), P
+
+    def operator_of(self, lu: LeadingBlockLU, P: np.ndarray, snap: Snapshot) -> ForceOperator:
+        """The full resolution's force operator from :meth:`factorise` (ResolutionError when
+        the system is ill-conditioned)."""
+        M = self.resolution.modes
+        return self._operator(lu, M, P[:, :M], snap.w)
 
     def _operator(self, lu: LeadingBlockLU, m: int, P: np.ndarray, w: np.ndarray
                   ) -> ForceOperator:
