@@ -70,7 +70,7 @@ def main() -> None:
     print(f"w = {gait.minor_waves:.2f} minor waves, pi w = {band:.1f} modes, steepness "
           f"r R^2 K = {gait.steepness:.2f}; reference {top} modes on {solver.disc.size} nodes")
     head = f"{'M':>5s} {'M/(pi w)':>9s} {'U~ rel. error':>14s} {'eta rel. error':>15s}"
-    print(head + (f" {'estimate':>9s} {'est/err':>8s}" if opts.estimate else ""))
+    print(head + (f" {'own err':>9s} {'estimate':>9s} {'est/err':>8s}" if opts.estimate else ""))
 
     def error(value: float, exact: float) -> float:
         return abs(value - exact) / abs(exact) if exact else abs(value - exact)
@@ -80,27 +80,31 @@ def main() -> None:
         eu, ee = error(mean.U_tilde, ref.U_tilde), error(mean.eta, ref.eta)
         line = f"{m:5d} {m / band:9.2f} {eu:14.1e} {ee:15.1e}"
         if opts.estimate:
-            est = residual_estimate(gait, m, opts.samples)
-            below += est < max(eu, ee)
-            line += f" {est:9.1e} {est / max(eu, ee, 1e-300):8.2f}"
+            means, est = residual_estimate(gait, m, opts.samples)
+            own = max(error(means.U_tilde, ref.U_tilde), error(means.eta, ref.eta))
+            below += est < own
+            line += f" {own:9.1e} {est:9.1e} {est / max(own, 1e-300):8.2f}"
         print(line)
     print("(errors are against the reference, whose own modes error is not included; "
           "absolute where the reference value is 0)")
     if opts.estimate:
-        print(f"estimate: the residual certificate's modes component at M on its own panels "
-              f"(docs/model.md §3.7, x {RESIDUAL_SAFETY} as reported); below the true error "
-              f"at {below} of {len(ms)} rows")
+        print(f"own err: the error of M on its own panels (the solve the certificate judges; "
+              f"the columns before are M truncated on the reference's nodes); estimate: the "
+              f"residual certificate's modes component there (docs/model.md §3.7, x "
+              f"{RESIDUAL_SAFETY} as reported), below its own error at {below} of {len(ms)} "
+              "rows")
 
 
-def residual_estimate(gait, modes: int, samples: int) -> float:
-    """The residual certificate's modes component for ``modes`` on their own panels (a solve
-    of its own: the rows above are truncations on the reference's nodes)."""
+def residual_estimate(gait, modes: int, samples: int):
+    """The period means of ``modes`` on their own panels (a solve of its own: the rows are
+    truncations on the reference's nodes) and the residual certificate's modes component."""
     level = ResidualLevel(gait, Resolution(modes, panels_for(modes, gait.minor_waves)))
 
     def rel(a, b) -> float:
         return max(abs(a.U_tilde / b.U_tilde - 1), abs(a.eta / b.eta - 1))
 
-    return level.modes_estimate(samples, rel)[0]
+    estimate = level.modes_estimate(samples, rel)[0]
+    return level.means(samples, 0, None), estimate
 
 
 if __name__ == "__main__":

@@ -47,7 +47,7 @@ def test_every_preset_is_certified_and_its_estimate_bounds_the_error(name, chi):
     assert err <= TOLERANCE and _honest(err, acc.estimate)
 
 
-def _random_gaits(seed: int = 11, count: int = 30) -> list[tuple[str, dict]]:
+def _random_gaits(seed: int = 11, count: int = 60) -> list[tuple[str, dict]]:
     """Seeded draws over R 0.5–10, K 0.1–0.6, r 0.02–0.6, N 1–4, a 0.1–0.4, alternating
     chirality (draws the gait refuses, ε > 0.05, are skipped)."""
     rng = np.random.default_rng(seed)
@@ -65,13 +65,14 @@ def _random_gaits(seed: int = 11, count: int = 30) -> list[tuple[str, dict]]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("index", range(30))
+@pytest.mark.parametrize("index", range(60))
 def test_random_gaits_meet_the_tolerance_or_say_why_and_the_estimate_is_honest(index):
     chi, fields = _random_gaits()[index]
     gait = Gait.from_fields(chi, **fields)
     result = swim(gait)
     acc = result.accuracy
-    if not acc.converged:  # reported, with the reason (none of these 30 draws, today)
+    if not acc.converged:  # reported, with the reason (draw 40 of these 60: its time
+        # samples reach their bound under the levels certificate it is handed to)
         assert acc.reason and "NOT CONVERGED" in acc.summary()
         return
     err = _true_error(gait, result)
@@ -144,3 +145,27 @@ def test_the_modes_converge_in_steps_at_multiples_of_pi_w():
     assert at_below > 30 * at_above  # the step at 2πw
     assert 0.2 < at_plateau / at_above < 5  # no step between 2.2 and 2.9 πw
     assert at_plateau > 1e-7  # a plateau, not converged: the step at 3πw is still to come
+
+
+def _hard_gaits() -> list[tuple[str, dict]]:
+    """Thick filaments up to ε = 0.05 (the gait's bound) and draws near a reversal of the
+    swimming direction (docs/model.md §5.7: ⟨U_z⟩ changes sign between R = 7 and 9)."""
+    reversal = dict(K=0.16, r=0.4, N=3.0, a=0.28, c=0.0)
+    thick = dict(R=1.10, K=0.327, r=0.0737, N=1.0, c=0.0)  # docs/model.md §3.6, ε 0.015
+    return ([("opposite", reversal | {"R": R}) for R in (7.0, 7.1)]
+            + [(chi, thick | {"a": a}) for a in (0.6, 1.0) for chi in ("same", "opposite")])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", range(6))
+def test_thick_filaments_and_near_reversals_meet_the_tolerance_or_say_why(index):
+    chi, fields = _hard_gaits()[index]
+    gait = Gait.from_fields(chi, **fields)
+    assert gait.epsilon <= 0.05
+    result = swim(gait)
+    acc = result.accuracy
+    if not acc.converged:
+        assert acc.reason and "NOT CONVERGED" in acc.summary()
+        return
+    err = _true_error(gait, result)
+    assert err <= TOLERANCE and _honest(err, acc.estimate)
