@@ -100,7 +100,7 @@ def main() -> None:
             _, one = fixed_means(gait, result.resolution)
             st = stats[kind]
             st["n"] += 1
-            label = kind if acc.certificate == kind else f"{acc.certificate.split()[0]}*"
+            label = f"{acc.certificate}*" if acc.handed_over else acc.certificate
             ratio = err / acc.estimate if acc.estimate > 0 else math.inf
             verdict = ""
             if not acc.converged:

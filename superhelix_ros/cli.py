@@ -966,6 +966,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in DELEGATED:
         return delegate(argv[0], argv[1:])
+    if sys.stdout is None:  # started with standard output closed (>&-): print would drop
+        with contextlib.suppress(OSError, AttributeError):
+            print("superhelix: error: standard output is closed: allowed a terminal, a file "
+                  "or a pipe", file=sys.stderr)
+        return 1
     try:
         args = build_parser().parse_args(argv)
         use_compute_policy()

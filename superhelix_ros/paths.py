@@ -18,11 +18,12 @@ import errno
 import os
 import stat
 from pathlib import Path
+from typing import BinaryIO
 
 from .model.errors import SuperhelixError
 
 __all__ = ["MAX_CONFIG_BYTES", "special_kind", "is_null_device", "refuse_special",
-           "read_config_text", "hold", "writer_of"]
+           "read_config_text", "open_regular", "hold", "writer_of"]
 
 #: The largest configuration file read (a layout of 64 swimmers is a few kB).
 MAX_CONFIG_BYTES = 1 << 20
@@ -93,6 +94,22 @@ def read_config_text(path: str | os.PathLike, what: str,
     except UnicodeDecodeError as err:
         raise SuperhelixError(f"{what} {path} is not UTF-8 text ({err.reason} at byte "
                               f"{err.start})") from None
+
+
+def open_regular(path: str | os.PathLike, what: str = "bag") -> BinaryIO:
+    """``path`` opened for binary reading, refused (SuperhelixError, one line) unless it is a
+    regular file when opened: the open itself is non-blocking, so a FIFO put in the place of
+    a file after it was looked at cannot block the reader."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as err:
+        raise SuperhelixError(f"cannot read {what} {path}: {err.strerror or err}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise SuperhelixError(f"{what} {path} is not a regular file (now): allowed a regular "
+                              "file")
+    os.set_blocking(fd, True)
+    return os.fdopen(fd, "rb")
 
 
 def hold(fd: int) -> bool:

@@ -315,3 +315,25 @@ def test_the_swarm_run_keeps_its_phases_on_the_step_grid_so_its_cache_stays_boun
         run.step()
     assert len(keys) == 2 * run.motion.steps_per_period
     assert run.t == run.k * run.dt
+
+
+def test_a_closed_standard_output_is_one_line_and_exit_1():
+    out = subprocess.run(f"{sys.executable} -m superhelix_ros parameters >&-", shell=True,
+                         capture_output=False, stderr=subprocess.PIPE, text=True, timeout=60)
+    assert out.returncode == 1
+    _one_error_line(out, "superhelix", "standard output is closed")
+
+
+def test_a_plot_onto_a_device_is_refused_and_nothing_is_written_beside_it(tmp_path, capsys):
+    bag = str(straight_run(tmp_path / "run.mcap", n=20))
+    for target in ("/dev/null", "/dev/zero"):
+        code, _, err = run_cli(capsys, "analyze", bag, "--plot", target)
+        assert code == 2 and "--plot" in err and len(err.strip().splitlines()) == 1
+        assert not os.path.exists(target + ".png")
+
+
+def test_a_directory_named_like_a_bag_file_is_refused_as_a_recording_path(tmp_path):
+    folder = tmp_path / "dir.mcap"
+    folder.mkdir()
+    with pytest.raises(BagError, match="it is a directory whose name ends in .mcap"):
+        BagWriter(folder)

@@ -92,7 +92,9 @@ def test_the_residual_certificate_judges_a_preset_from_its_own_solves(culicoides
 def test_a_gait_the_residual_estimate_cannot_judge_goes_to_the_levels_certificate():
     """Lygaeus (opposite): its definiteness limit is below 2πw; the sweeps do not contract."""
     acc = swim(preset("lygaeus", -1)).accuracy
-    assert acc.certificate.startswith("levels (the residual estimate cannot judge this gait")
+    assert acc.certificate == "levels"
+    assert acc.handed_over.startswith("the residual estimate cannot judge this gait")
+    assert acc.as_dict()["handed_over"] == acc.handed_over
     assert acc.converged and acc.panels is not None  # the levels certificate's components
 
 

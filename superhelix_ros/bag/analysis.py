@@ -310,10 +310,12 @@ def plot_path(out: str | os.PathLike, bag: str | os.PathLike) -> Path:
     raw = Path(out)
     if raw.is_dir():
         raise BagError(f"--plot {raw} is a directory: allowed a PNG file path")
+    for named in (raw, raw if raw.suffix else raw.with_name(raw.name + ".png")):
+        kind = special_kind(named)
+        if kind is not None or named.parent == Path("/dev"):
+            raise BagError(f"--plot {named} is {kind or 'a device path'}: allowed a PNG file "
+                           "path (a pipe would block, and nothing is written beside a device)")
     path = raw if raw.suffix else raw.with_name(raw.name + ".png")
-    kind = special_kind(path)
-    if kind is not None:
-        raise BagError(f"--plot {path} is {kind}: allowed a PNG file path (a pipe would block)")
     if not path.exists():
         return path
     for f in bag_files(bag):

@@ -25,7 +25,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from ..paths import writer_of
+from ..paths import open_regular, writer_of
 from .errors import BagError
 from .recovery import MAGIC, Recovered, damage_warning, recover
 
@@ -133,7 +133,7 @@ def live_warning(file: Path) -> str | None:
 def _records(bag: Bag, file: Path) -> Iterator[Any]:
     """Records of one file; a truncated or corrupt tail ends the scan with a warning (a file
     still being written says so instead of calling itself damaged)."""
-    with open(file, "rb") as f:
+    with open_regular(file) as f:
         head = f.read(8)
         if head != MAGIC:
             raise BagError(f"{file} is not an MCAP file (bad magic {head[:8]!r})")
@@ -267,15 +267,15 @@ def repair(path: str | os.PathLike, output: str | os.PathLike | None = None,
     if not in_place and (target.exists() or target.is_symlink()):
         raise BagError(f"{target} already exists: repair never overwrites (remove it, give "
                        "another -o, or use --in-place to replace the input)")
-    with open(source, "rb") as f:
+    with open_regular(source) as f:
         magic = f.read(8) == MAGIC
     found = recover(source)  # the one read of the input
     if not found.channels and not found.messages:
         what = "not an MCAP file (bad magic)" if not magic else "an MCAP file"
         raise BagError(f"{source} is {what} with no intact record to recover: nothing written")
     bag = Bag(Path(path), files, complete=found.complete)
-    if found.scan_warning:  # what a plain read meets
-        bag.warnings.append(found.scan_warning)
+    if found.scan_warning:  # what a plain read meets (a live file is not damaged)
+        bag.warnings.append(live_warning(source) or found.scan_warning)
     for channel in found.channels.values():
         _note_channel(bag, channel, found.schemas.get(channel.schema_id))
     try:

@@ -42,6 +42,8 @@ from mcap.records import (
 )
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from ..paths import open_regular
+
 __all__ = ["MAGIC", "Recovered", "recover", "damage_warning"]
 
 #: The 8 bytes an MCAP file starts and ends with.
@@ -129,7 +131,7 @@ def _footer(f) -> bool:
 
 
 def _scan(path: Path, out: Recovered) -> None:
-    with open(path, "rb") as f:
+    with open_regular(path) as f:
         if f.read(len(MAGIC)) != MAGIC:
             out.complete, out.scan_warning = False, damage_warning(path, 0, None, False)
             return
@@ -156,7 +158,7 @@ def _summary(path: Path, seen: int | None = None) -> tuple[Summary | None, bool]
     included), or else where the plain read saw it begin (``seen``: after a chunk cut out the
     footer's offset is stale). (None, False) without a readable footer and summary."""
     foot = 1 + 8 + 20 + len(MAGIC)  # footer record (opcode, length, 20 bytes) and magic
-    with open(path, "rb") as f:
+    with open_regular(path) as f:
         size = f.seek(0, io.SEEK_END)
         if size < len(MAGIC) + foot:
             return None, False
@@ -203,7 +205,7 @@ def _summary_records(data: bytes) -> Summary | None:
 
 def _index(path: Path, out: Recovered, summary: Summary) -> None:
     """Pass 2, on the file's intact ``summary``."""
-    with open(path, "rb") as f:
+    with open_regular(path) as f:
         for schema in summary.schemas.values():
             out.add(schema, "index")
         for channel in summary.channels.values():
@@ -246,7 +248,7 @@ def _indexed_chunk(f, index: ChunkIndex) -> list:
 
 def _resync(path: Path, out: Recovered) -> None:
     """Pass 3: every chunk record in the bytes whose framing and CRC check."""
-    with open(path, "rb") as f:
+    with open_regular(path) as f:
         size = f.seek(0, io.SEEK_END)
         if size < 9:
             return

@@ -95,6 +95,9 @@ def _check_new_bag(path: str | os.PathLike) -> None:
     if directory is not None and directory.exists() and any(directory.iterdir()):
         raise BagError(f"bag directory {directory} exists and is not empty: allowed a new or "
                        "empty directory (nothing is overwritten)")
+    if directory is None and file_path.is_dir():
+        raise BagError(f"cannot record to {file_path}: it is a directory whose name ends in "
+                       ".mcap: allowed a new .mcap file, or a bag directory without .mcap")
     kind = special_kind(file_path) if directory is None else None
     if kind is not None and not is_null_device(file_path):
         raise BagError(f"cannot record to {file_path}: it is {kind}: allowed a new file, an "

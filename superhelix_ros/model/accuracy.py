@@ -55,6 +55,8 @@ class Accuracy:
     history: tuple[dict[str, Any], ...] = field(default=(), compare=False)
     #: which certificate judged the result (``residual`` or ``levels``, docs/model.md §3.7)
     certificate: str = "levels"
+    #: why the residual certificate handed this gait to the levels one (None if it did not)
+    handed_over: str | None = None
 
     @property
     def estimate(self) -> float:
@@ -87,4 +89,4 @@ class Accuracy:
         return {"estimate": self.estimate, "tolerance": self.tolerance,
                 "converged": self.converged, "components": self.components(),
                 "levels": self.levels, "adaptive": self.adaptive, "reason": self.reason,
-                "certificate": self.certificate}
+                "certificate": self.certificate, "handed_over": self.handed_over}

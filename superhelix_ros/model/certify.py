@@ -1,9 +1,18 @@
 """Certified free swimming: the mean velocity and efficiency of a gait to a tolerance, with the
-error estimate that certifies them (docs/model.md §3, "Certified accuracy").
+error estimate that certifies them (docs/model.md §3.7, "Certified accuracy").
 
-:func:`swim` starts from the first-guess resolution of :func:`~.resolution.default_resolution`
-and estimates the error of the result in three independent directions, each the relative change
-of Ũ and η (the larger) when only that direction is coarsened or refined:
+Two certificates share the refinement loop of :func:`swim`. The **residual** one (the
+default, :data:`DEFAULT_CERTIFICATE`) judges each resolution from its own solve: its modes
+component is the one-solve estimate of :mod:`.residual` (covering the quadrature), its first
+guess :func:`~.resolution.staircase_resolution`, its time component the probe described below;
+a gait it cannot judge is handed to the levels certificate (``Accuracy.handed_over``). The
+**levels** one, described in the rest of this docstring, judges a resolution by solving coarser
+ones.
+
+:func:`swim` (levels) starts from the first-guess resolution of
+:func:`~.resolution.default_resolution` and estimates the error of the result in three
+independent directions, each the relative change of Ũ and η (the larger) when only that
+direction is coarsened or refined:
 
 - **modes**: the Galerkin system truncated to each of ``COARSE_MODES`` × M modes on the same
   nodes, the largest change counting (the modes converge in steps and with overshoot, so one
@@ -83,13 +92,20 @@ DEFAULT_CERTIFICATE = "residual"
 #: The residual estimate fell below the true error on a plateau by up to 1/0.75 on the gaits
 #: it was measured on (docs/model.md §3.7): it is reported multiplied by this.
 RESIDUAL_SAFETY = 1.3
+#: The sweeps contract when each changes the result at most this fraction of the one before
+#: (above tol/40); a gait whose sweeps contract more slowly goes to the levels certificate.
+MAX_SWEEP_RATIO = 0.8
+#: A sweep that changes the result by less than this (relative) is at round-off: its ratio to
+#: the one before says nothing (on Tenebrio's staircase the sweeps stop contracting there).
+SWEEP_NOISE = 1e-8
 
 Progress = Callable[[str], None]
 
 
 class _Unreliable(Exception):
-    """The residual estimate cannot judge this gait (its sweeps do not contract, or its fine
-    modes pass the definiteness limit): the levels certificate takes over."""
+    """The residual estimate cannot judge this gait (its sweeps do not contract or move the
+    result by more than itself, or the bounds cut its fine space): the levels certificate
+    takes over."""
 
 
 class _Level:
@@ -243,9 +259,13 @@ class ResidualLevel:
     truncations = ()
 
     def __init__(self, gait: Gait, res: Resolution) -> None:
+        fine = fine_resolution(res, gait.minor_waves)
+        if fine is None:
+            raise _Unreliable(f"the bounds ({MAX_MODES} modes, {MAX_NODES} nodes) cut the fine "
+                              f"space that would judge {res.modes} modes")
         self.res = res
         self.solver: FilamentSolver = make_solver(gait, resolution=res)
-        self.fine = make_solver(gait, resolution=fine_resolution(res, gait.minor_waves))
+        self.fine = make_solver(gait, resolution=fine)
         self._plain: dict[Fraction, Solution] = {}
         self._corrected: dict[Fraction, object] = {}
         #: the time samples the modes were first judged on (None before)
@@ -291,15 +311,23 @@ class ResidualLevel:
 
 
     def modes_estimate(self, n: int, change: Callable[[PeriodMeans, PeriodMeans], float],
-                       progress: Progress | None = None) -> tuple[float, float, float]:
-        """(estimate, change, settle) on n samples: ``change`` from the result to the last
-        sweep, ``settle`` between the last two sweeps, estimate their sum × RESIDUAL_SAFETY
-        (:mod:`.residual`); the sweeps contract when ``settle <= change / 2``."""
+                       progress: Progress | None = None) -> tuple[float, bool]:
+        """(estimate, contracts) on n samples. With ``d_k`` the change made by sweep k and
+        ``ρ = d_3 / d_2``: the estimate is ``RESIDUAL_SAFETY × (|result − it₃| + max(1,
+        ρ/(1 − ρ)) d_3)``, what the sweeps changed plus a bound of what a geometric
+        continuation would still change (infinite for ρ ≥ 1; :mod:`.residual`). The sweeps
+        contract when ``ρ <= MAX_SWEEP_RATIO`` and ``d_3 <= |result − it₃| / 2``."""
         self.corrected(n, progress)
-        result = self.means(n, 0, None)
-        last = self.means(n, SWEEPS, None)
-        to_last, settle = change(result, last), change(self.means(n, SWEEPS - 1, None), last)
-        return RESIDUAL_SAFETY * (to_last + settle), to_last, settle
+        means = [self.means(n, k, None) for k in range(SWEEPS + 1)]
+        before, step = change(means[-3], means[-2]), change(means[-2], means[-1])
+        ratio = step / before if before > 0 else (0.0 if step == 0 else math.inf)
+        if step <= SWEEP_NOISE:  # round-off: no rate to read from it
+            rest = step
+        else:
+            rest = math.inf if ratio >= 1 else max(1.0, ratio / (1.0 - ratio)) * step
+        total = change(means[0], means[-1])
+        contracts = step <= SWEEP_NOISE or (ratio <= MAX_SWEEP_RATIO and step <= 0.5 * total)
+        return RESIDUAL_SAFETY * (total + rest), contracts
 
 
 class _ResidualCertifier(_Certifier):
@@ -325,14 +353,13 @@ class _ResidualCertifier(_Certifier):
         judged = level.judged_on or n
         first = level.corrected(judged, self.progress)
         speed = float(np.sqrt(np.mean([c.solution.U @ c.solution.U for c in first])))
-        estimate, change, settle = level.modes_estimate(
-            judged, lambda a, b: self.change(a, b, speed))
+        estimate, contracts = level.modes_estimate(judged,
+                                                   lambda a, b: self.change(a, b, speed))
         fine = level.means(n, 0, self.progress)
         sols = level.solutions(n, None)
         rcond = min(s[0].rcond for s in sols)
-        if settle > 0.5 * change and estimate > self.tol / 40:
-            raise _Unreliable(f"its two-level sweeps do not contract ({settle:.1e} between the "
-                              f"last two against {change:.1e})")
+        if not contracts and estimate > self.tol / 40:
+            raise _Unreliable(f"its two-level sweeps do not contract (estimate {estimate:.1e})")
         if estimate > 1.0 and "modes" not in skip:  # no converging method is that far off
             raise _Unreliable(f"its sweeps move the result by more than itself ({estimate:.1e})")
         comps: dict[str, float | None] = {"modes": estimate, "panels": None, "time": None}
@@ -422,8 +449,8 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
     level is not yet the answer (its accuracy gives the reason "provisional, refining to …";
     nothing is solved twice). ``certificate``: one of :data:`CERTIFICATES` (default
     :data:`DEFAULT_CERTIFICATE`); the residual certificate hands a gait it cannot judge (its
-    sweeps do not contract, or its fine modes pass the definiteness limit) to the levels
-    certificate, which says so in the accuracy's ``certificate``.
+    sweeps do not contract, or move the result by more than itself, or its fine space is cut
+    by the bounds) to the levels certificate; the accuracy's ``handed_over`` says why.
     """
     tol = check_tolerance(tol)
     solver_class(model)
@@ -432,23 +459,32 @@ def swim(gait: Gait, *, model: str = "sbt", resolution: Resolution | None = None
         raise SuperhelixError(f"certificate = {certificate!r:.60}: allowed "
                               f"{', '.join(CERTIFICATES)}")
     args = dict(model=model, resolution=resolution, modes=modes, panels=panels,
-                time_samples=time_samples, tol=tol, progress=progress)
+                time_samples=time_samples, tol=tol, progress=progress,
+                start=time.perf_counter())
+    if provisional is not None:  # once, also when the residual certificate hands over
+        offer, offered = provisional, []
+
+        def provisional(result: SwimResult) -> None:
+            if not offered:
+                offered.append(True)
+                offer(result)
     if certificate == "residual" and model == "sbt":
         try:
             return _swim(gait, certificate="residual", provisional=provisional, **args)
         except _Unreliable as why:
             result = _swim(gait, certificate="levels", provisional=provisional, **args)
             return replace(result, accuracy=replace(
-                result.accuracy, certificate=f"levels (the residual estimate cannot judge this "
-                                             f"gait: {why})"))
+                result.accuracy, handed_over=f"the residual estimate cannot judge this gait: "
+                                             f"{why}"))
     return _swim(gait, certificate="levels", provisional=provisional, **args)
 
 
 def _swim(gait: Gait, *, model: str, resolution: Resolution | None, modes: int | None,
           panels: int | None, time_samples: int | None, tol: float, progress: Progress | None,
-          provisional: Callable[[SwimResult], None] | None, certificate: str) -> SwimResult:
-    """:func:`swim` with one certificate (``_Unreliable`` from the residual one)."""
-    start = time.perf_counter()
+          provisional: Callable[[SwimResult], None] | None, certificate: str, start: float
+          ) -> SwimResult:
+    """:func:`swim` with one certificate (``_Unreliable`` from the residual one); ``start``:
+    when the whole call began (its wall time counts a certificate that handed over)."""
     if resolution is not None:
         fixed = frozenset({"modes", "panels", "time"})
         res = resolution

@@ -36,7 +36,7 @@ import numpy as np
 
 from .filament import Snapshot, Solution
 from .quadrature import legendre_table, log_eigenvalues
-from .resolution import MAX_MODES, MAX_NODES, Resolution, panels_for
+from .resolution import MAX_MODES, MAX_NODES, PANEL_ORDER, Resolution, panels_for
 from .sbt import _BLOCK_ELEMENTS, _PAIRS, _THREADED_WORK, SbtSolver, kernel_rows, pair_tangents
 from .workers import map_in_threads
 
@@ -54,15 +54,26 @@ FINE_NODES_PER_MODE = 1.5
 #: The local tangential symbol is kept at least this fraction of the normal one (it passes
 #: through zero at the definiteness limit).
 SYMBOL_FLOOR = 0.25
+#: The normal symbol c0 + 2 − L_n is kept at least this fraction of c0 + 2 (it passes through
+#: zero far beyond the definiteness limit, near n ≈ exp((c0 + 2)/2 − γ)).
+NORMAL_FLOOR = 0.05
+#: The fine kernel rows are kept for the sweeps' products up to this many elements (2 GB at
+#: the node bound otherwise: 256 MB here, about 2300 nodes); beyond it each product builds
+#: them again.
+MAX_KERNEL_ELEMENTS = 1 << 25
 
 
-def fine_resolution(res: Resolution, minor_waves: float) -> Resolution:
+def fine_resolution(res: Resolution, minor_waves: float) -> Resolution | None:
     """The fine discretisation that judges ``res``: ``M + ⌈1.5 πw⌉`` modes, 1.5 nodes per
-    mode, within the bounds of :class:`~.resolution.Resolution`."""
-    modes = min(MAX_MODES, res.modes + math.ceil(FINE_BAND * math.pi * minor_waves))
+    mode and at least as many panels per mode as ``res``; None where the bounds of
+    :class:`~.resolution.Resolution` would cut it (then it could not judge ``res``)."""
+    modes = res.modes + math.ceil(FINE_BAND * math.pi * minor_waves)
     panels = max(panels_for(modes, minor_waves),
-                 math.ceil(FINE_NODES_PER_MODE * modes / res.order))
-    return Resolution(modes, min(panels, MAX_NODES // res.order), res.order, res.time_samples)
+                 math.ceil(FINE_NODES_PER_MODE * modes / res.order),
+                 math.ceil(res.panels * modes / res.modes))
+    if modes > MAX_MODES or panels > MAX_NODES // PANEL_ORDER:
+        return None
+    return Resolution(modes, panels, res.order, res.time_samples)
 
 
 class NodeOperator:
@@ -81,9 +92,12 @@ class NodeOperator:
         #: the kernel is built once and applied a few times: serial below the size at which
         #: sbt.py assembles on threads
         self._serial = self.q * self.q * modes < _THREADED_WORK
-        self._blocks = map_in_threads(
-            lambda lo: kernel_rows(snap, tt, lo, min(self.q, lo + rows_per), self.p),
-            range(0, self.q, rows_per), self._serial)
+        starts = range(0, self.q, rows_per)
+        self._rows = (lambda lo: kernel_rows(snap, tt, lo, min(self.q, lo + rows_per), self.p))
+        #: the kernel rows, kept when they fit in MAX_KERNEL_ELEMENTS (else built per product)
+        self._blocks = (map_in_threads(self._rows, starts, self._serial)
+                        if 7 * self.q * self.q <= MAX_KERNEL_ELEMENTS else None)
+        self._starts = starts
         self._own = solver.own_panel_weights(snap, slice(0, self.q))  # (Q, 6, p)
 
     @staticmethod
@@ -114,14 +128,15 @@ class NodeOperator:
         out += t[:, :, None] * np.einsum("qa,qak->qk", t, Z)[:, None, :]
         wF = (F * self.snap.w[:, None, None]).reshape(q, 3 * k)
 
-        def far(block: tuple[slice, np.ndarray]) -> None:
-            rows, kern = block  # each block writes its own rows of out
-            b = rows.stop - rows.start
+        def far(block) -> None:
+            rows, kern = block if self._blocks is not None else self._rows(block)
+            b = rows.stop - rows.start  # each block writes its own rows of out
             H = (kern.reshape(7 * b, q) @ wF).reshape(7, b, 3, k)
             out[rows] += H[0]
             self._add_pairs(H[1:], out[rows])
 
-        map_in_threads(far, self._blocks, self._serial)
+        map_in_threads(far, self._blocks if self._blocks is not None else self._starts,
+                       self._serial)
         own = F.reshape(-1, p, 3 * k)[self.solver.disc.panel]  # (Q, p, 3k)
         H = np.matmul(self._own, own).transpose(1, 0, 2).reshape(6, q, 3, k)
         self._add_pairs(H, out)
@@ -137,6 +152,7 @@ def _local_inverse(solver: SbtSolver, snap: Snapshot, P: np.ndarray, rcoef: np.n
     n = rcoef.shape[0]
     Ln = log_eigenvalues(n)
     normal = solver.c0 + 2.0 - Ln
+    normal = np.maximum(normal, NORMAL_FLOOR * (solver.c0 + 2.0))  # a guard against ~0
     tangential = 2.0 * (solver.c0 - Ln)
     small = np.abs(tangential) < SYMBOL_FLOOR * np.abs(normal)
     tangential = np.where(small, np.where(tangential < 0, -1.0, 1.0) * SYMBOL_FLOOR
@@ -175,7 +191,7 @@ def corrected_solutions(coarse: SbtSolver, fine: SbtSolver, t: float, sweeps: in
     coef = np.zeros((fine.resolution.modes, 3, k))
     coef[:M] = (-8.0 * math.pi * lu.solve(3 * M, rhs)).reshape(M, 3, k)
     fsnap = fine.snapshot(t)
-    op = NodeOperator(fine, fsnap, snap.L, fine.resolution.modes)
+    op = NodeOperator(fine, fsnap, fsnap.L, fine.resolution.modes)
     out = []
     for f in two_level_sweeps(op, lu, M, coef, 8.0 * math.pi * fine.velocity_fields(fsnap),
                               sweeps):

@@ -176,10 +176,11 @@ class _Run:
 
 
 #: A layout file up to this size is parsed in the parameter callback, so that a bad one is
-#: refused at once (64 kB parse in well under 0.1 s); a larger one (up to the 1 MB bound of
+#: refused at once (a layout of 16 swimmers is about 2 kB; 64 kB of YAML took 1.4 s on a busy
+#: machine, 40 kB of nesting 3.3 s); a larger one (up to the 1 MB bound of
 #: superhelix_ros.paths) is parsed with its preparation, off the executor, and a bad one is
 #: reported and put back as a failed preparation is.
-LIVE_PARSE_BYTES = 64 * 1024
+LIVE_PARSE_BYTES = 4 * 1024
 
 
 def quick_count(values: dict[str, Any]) -> int | None:
