@@ -123,6 +123,14 @@ class PreparedGait:
                 self.scales.to_si_force_density(f, viscosity))
 
 
+#: The certificate of a live gait change. The levels one: on the node's single solver thread,
+#: beside the real-time loop, it made a chirality change live after 0.37 s (Culicoides) and
+#: 1.92 s (Tenebrio), where the residual one took 0.92 s and 2.47 s (its estimate is about a
+#: solve of products and Python-level means; `python benchmarks/bench_node.py`, one quiet
+#: run each). The CLI, studies and the swarm's layouts use the default, residual one.
+LIVE_CERTIFICATE = "levels"
+
+
 def prepare(config: SwimmerConfig, progress: Callable[[str], None] | None = None,
             provisional: Callable[[PreparedGait], None] | None = None) -> PreparedGait:
     """Solve the gait's period, certified to the requested tolerance (the expensive part) and
@@ -137,7 +145,7 @@ def prepare(config: SwimmerConfig, progress: Callable[[str], None] | None = None
 
     result = swim(config.gait, model=config.model, progress=progress,
                   provisional=None if provisional is None else offer,
-                  **config.resolution.swim_options())
+                  certificate=LIVE_CERTIFICATE, **config.resolution.swim_options())
     prepared = PreparedGait(config, result)
     prepared.prepare_time = time.perf_counter() - start
     return prepared
