@@ -248,8 +248,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"physical     mean speed {sc.to_si_velocity(result.U_tilde) * 1e6:.4g} um/s, "
               f"time unit {sc.time * 1e3:.4g} ms, length unit {sc.length * 1e6:.4g} um")
     print(f"accuracy     {acc.summary()}")
-    print(f"             (relative, the larger of U~ and eta; {acc.levels} resolution"
-          f"{'s' if acc.levels > 1 else ''} tried; docs/model.md §3)")
+    print(f"             (relative, the larger of U~ and eta; {acc.certificate} certificate, "
+          f"{acc.levels} resolution{'s' if acc.levels > 1 else ''} tried; docs/model.md §3.7)")
+    if acc.handed_over:
+        print(f"             (levels certificate because {acc.handed_over})")
     if args.convergence:
         for level in acc.history:
             r = level["resolution"]
