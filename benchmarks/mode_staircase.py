@@ -103,8 +103,8 @@ def residual_estimate(gait, modes: int, samples: int):
     def rel(a, b) -> float:
         return max(abs(a.U_tilde / b.U_tilde - 1), abs(a.eta / b.eta - 1))
 
-    estimate = level.modes_estimate(samples, rel)[0]
-    return level.means(samples, 0, None), estimate
+    estimate, _, means = level.modes_estimate(samples, rel)
+    return means, estimate
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from typing import BinaryIO
 from .model.errors import SuperhelixError
 
 __all__ = ["MAX_CONFIG_BYTES", "special_kind", "is_null_device", "refuse_special",
-           "read_config_text", "open_regular", "hold", "writer_of"]
+           "read_config_text", "open_regular", "hold", "writer_of", "writer_name"]
 
 #: The largest configuration file read (a layout of 64 swimmers is a few kB).
 MAX_CONFIG_BYTES = 1 << 20
@@ -150,6 +150,12 @@ def writer_of(path: str | os.PathLike) -> int | None:
         return None  # taken and released with the close: nobody writes it
     finally:
         os.close(fd)
+
+
+def writer_name(pid: int) -> str:
+    """How a message names the writer :func:`writer_of` found: ``pid N``, or ``another
+    process`` where its pid could not be read."""
+    return f"pid {pid}" if pid else "another process"
 
 
 def _lock_holder(info: os.stat_result) -> int:

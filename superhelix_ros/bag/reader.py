@@ -25,7 +25,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from ..paths import open_regular, writer_of
+from ..paths import open_regular, writer_name, writer_of
 from .errors import BagError
 from .recovery import MAGIC, Recovered, damage_warning, recover
 
@@ -125,9 +125,8 @@ def live_warning(file: Path) -> str | None:
     pid = writer_of(file)
     if pid is None:
         return None
-    holder = f"pid {pid}" if pid else "another process"
-    return (f"{file.name} is still being written (by {holder}): read what it holds so far "
-            "(its last second or so may be missing)")
+    return (f"{file.name} is still being written (by {writer_name(pid)}): read what it holds "
+            "so far (its last second or so may be missing)")
 
 
 def _records(bag: Bag, file: Path) -> Iterator[Any]:
@@ -258,10 +257,9 @@ def repair(path: str | os.PathLike, output: str | os.PathLike | None = None,
     if in_place:
         pid = writer_of(source)
         if pid is not None:
-            holder = f"pid {pid}" if pid else "another process"
-            raise BagError(f"{source} is being written by {holder}: repair --in-place would "
-                           "replace a live recording (wait until it ends, or give -o for a "
-                           "copy of what it holds so far)")
+            raise BagError(f"{source} is being written by {writer_name(pid)}: repair "
+                           "--in-place would replace a live recording (wait until it ends, or "
+                           "give -o for a copy of what it holds so far)")
     target = source if in_place else Path(output) if output is not None else repaired_name(
         Path(path))
     if not in_place and (target.exists() or target.is_symlink()):

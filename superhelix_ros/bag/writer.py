@@ -32,7 +32,7 @@ from typing import Any, BinaryIO
 import yaml
 from mcap.writer import CompressionType, Writer
 
-from ..paths import hold, is_null_device, special_kind, writer_of
+from ..paths import hold, is_null_device, special_kind, writer_name, writer_of
 from .errors import BagError
 from .schema import message_definition, type_hash
 
@@ -106,7 +106,7 @@ def _check_new_bag(path: str | os.PathLike) -> None:
     if directory is None and file_path.is_file():  # /dev/null is no recording
         pid = writer_of(file_path)
         live = "" if pid is None else \
-            f" and is being written by {f'pid {pid}' if pid else 'another process'}"
+            f" and is being written by {writer_name(pid)}"
         raise BagError(f"{file_path} exists{live}: allowed a path that does not exist yet "
                        "(remove it or choose another name; nothing is overwritten)")
     if directory is None and file_path.is_symlink() and not file_path.exists():

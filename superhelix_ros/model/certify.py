@@ -309,14 +309,14 @@ class ResidualLevel:
                 [c.sweeps[which - 1] for c in self.corrected(n, progress)])
         return period_means(signals_of(sols), self.solver.xi_par, self.solver.length0)
 
-
     def modes_estimate(self, n: int, change: Callable[[PeriodMeans, PeriodMeans], float],
-                       progress: Progress | None = None) -> tuple[float, bool]:
-        """(estimate, contracts) on n samples. With ``d_k`` the change made by sweep k and
-        ``ρ = d_3 / d_2``: the estimate is ``RESIDUAL_SAFETY × (|result − it₃| + max(1,
-        ρ/(1 − ρ)) d_3)``, what the sweeps changed plus a bound of what a geometric
-        continuation would still change (infinite for ρ ≥ 1; :mod:`.residual`). The sweeps
-        contract when ``ρ <= MAX_SWEEP_RATIO`` and ``d_3 <= |result − it₃| / 2``."""
+                       progress: Progress | None = None) -> tuple[float, bool, PeriodMeans]:
+        """(estimate, contracts, the result's means) on n samples. With ``d_k`` the change
+        made by sweep k and ``ρ = d_3 / d_2``: the estimate is ``RESIDUAL_SAFETY ×
+        (|result − it₃| + max(1, ρ/(1 − ρ)) d_3)``, what the sweeps changed plus a bound of
+        what a geometric continuation would still change (infinite for ρ ≥ 1;
+        :mod:`.residual`). The sweeps contract when ``ρ <= MAX_SWEEP_RATIO`` and
+        ``d_3 <= |result − it₃| / 2``."""
         self.corrected(n, progress)
         means = [self.means(n, k, None) for k in range(SWEEPS + 1)]
         before, step = change(means[-3], means[-2]), change(means[-2], means[-1])
@@ -327,7 +327,7 @@ class ResidualLevel:
             rest = math.inf if ratio >= 1 else max(1.0, ratio / (1.0 - ratio)) * step
         total = change(means[0], means[-1])
         contracts = step <= SWEEP_NOISE or (ratio <= MAX_SWEEP_RATIO and step <= 0.5 * total)
-        return RESIDUAL_SAFETY * (total + rest), contracts
+        return RESIDUAL_SAFETY * (total + rest), contracts, means[0]
 
 
 class _ResidualCertifier(_Certifier):
@@ -353,9 +353,9 @@ class _ResidualCertifier(_Certifier):
         judged = level.judged_on or n
         first = level.corrected(judged, self.progress)
         speed = float(np.sqrt(np.mean([c.solution.U @ c.solution.U for c in first])))
-        estimate, contracts = level.modes_estimate(judged,
-                                                   lambda a, b: self.change(a, b, speed))
-        fine = level.means(n, 0, self.progress)
+        estimate, contracts, judged_means = level.modes_estimate(
+            judged, lambda a, b: self.change(a, b, speed))
+        fine = judged_means if judged == n else level.means(n, 0, self.progress)
         sols = level.solutions(n, None)
         rcond = min(s[0].rcond for s in sols)
         if not contracts and estimate > self.tol / 40:
