@@ -70,25 +70,18 @@ def read_config_text(path: str | os.PathLike, what: str,
     anything else (a FIFO, a device, a file too large, unreadable or not UTF-8), in one line.
     The file is opened non-blocking, so a FIFO put in its place after the check cannot block."""
     refuse_special(path, what)
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    except OSError as err:
-        raise SuperhelixError(f"cannot read {what} {path}: {err.strerror or err}") from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise SuperhelixError(f"{what} {path} is not a regular file: allowed a regular file")
-        if info.st_size > limit:
-            raise SuperhelixError(f"{what} {path} is {info.st_size} bytes: allowed at most "
-                                  f"{limit} bytes")
-        data = os.read(fd, limit + 1)
-        if len(data) > limit:
-            raise SuperhelixError(f"{what} {path} is more than {limit} bytes: allowed at most "
-                                  f"{limit} bytes")
-    except OSError as err:
-        raise SuperhelixError(f"cannot read {what} {path}: {err.strerror or err}") from None
-    finally:
-        os.close(fd)
+    with open_regular(path, what) as f:
+        try:
+            size = os.fstat(f.fileno()).st_size
+            if size > limit:
+                raise SuperhelixError(f"{what} {path} is {size} bytes: allowed at most {limit} "
+                                      "bytes")
+            data = f.read(limit + 1)
+        except OSError as err:
+            raise SuperhelixError(f"cannot read {what} {path}: {err.strerror or err}") from None
+    if len(data) > limit:
+        raise SuperhelixError(f"{what} {path} is more than {limit} bytes: allowed at most "
+                              f"{limit} bytes")
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as err:
