@@ -549,6 +549,9 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     """``superhelix resistance``: 6×6 resistance matrix of a rigid helix, or of a gait frozen
     at the phase ``--t`` (with its head)."""
     helix = [args.turns, args.pitch_angle, args.eps]
+    if args.wall_distance is not None and any(v is not None for v in helix):
+        raise SuperhelixError("--wall-distance needs a gait (--species or --R --K --r --N --a), "
+                              "not a rigid helix")
     gaitwise = args.species is not None or any(
         getattr(args, k) is not None for k in (*GAIT_FIELDS, "chirality", "head_radius",
                                                "head_aspect", "head_gap", "t"))
@@ -559,12 +562,16 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     if gaitwise:
         gait, species, _ = _gait_from_args(args)
         args.t = 0.0 if args.t is None else args.t
-        R, res, estimate = gait_resistance(gait, args.t, model=args.model, modes=args.modes)
+        R, res, estimate = gait_resistance(gait, args.t, model=args.model, modes=args.modes,
+                                           wall_distance=args.wall_distance)
         eps = gait.epsilon
-        what = {"gait": gait.as_dict(), "species": species, "t": args.t}
+        what = {"gait": gait.as_dict(), "species": species, "t": args.t,
+                "wall_distance": args.wall_distance}
         title = (f"{species or 'gait'} ({gait.chirality.label}) frozen at t = {args.t:g}"
                  + ("" if gait.head is None else
-                    f", head radius {gait.head.radius:g} aspect {gait.head.aspect:g}"))
+                    f", head radius {gait.head.radius:g} aspect {gait.head.aspect:g}")
+                 + ("" if args.wall_distance is None else
+                    f", beside a wall at x = -{args.wall_distance:g}"))
     else:
         missing = [o for o, v in zip(("--turns", "--pitch-angle", "--eps"), helix, strict=True)
                    if v is None]
@@ -588,8 +595,11 @@ def cmd_resistance(args: argparse.Namespace) -> int:
         _print_resistance(f"{title}, model {args.model}, modes {res.modes}", R, wall,
                           "RFT: no modes to estimate" if estimate is None else
                           f"error estimate {estimate:.1e} (the largest change of an entry at "
-                          f"{int(0.85 * res.modes)} modes, relative to the largest entry of its "
-                          "3x3 block)")
+                          f"{int(0.85 * res.modes)} modes"
+                          + (", or with the head's sources a level coarser"
+                             if args.wall_distance is not None and gaitwise
+                             and gait.head is not None else "")
+                          + ", relative to the largest entry of its 3x3 block)")
     if not physical:
         limit = definiteness_limit(eps) if args.model == "sbt" else None
         hint = (f" ({res.modes} modes, definiteness limit {limit} at eps = {eps:g}: "
@@ -884,6 +894,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "docs/model.md §3; the change at 0.85x is printed as the estimate)")
     res.add_argument("--model", choices=("sbt", "rft"), default="sbt",
                      help="sbt (default) or rft")
+    res.add_argument("--wall-distance", type=float, metavar="H",
+                     help="gait: beside the no-slip plane x = -H, parallel to the body axis "
+                          "(as interact places it; model lengths, sbt only)")
     res.add_argument("--json", action="store_true", help="one JSON object on stdout")
     ana = sub.add_parser(
         "analyze", help="durations, counts and mean velocities of a bag",

@@ -177,30 +177,28 @@ def headed():
     return make_solver(preset("culicoides_melleus", "opposite").replace(head=Head(3.0, 1.5)))
 
 
-def test_a_head_s_six_points_carry_its_singularities_and_read_its_faxen_terms(headed):
-    """The point forces ``C h`` on the head's axes at its rms radius ρ have the flow of
-    head_flow_fields (Stokeslet, source dipole, rotlet), the next terms O((ρ/d)⁴) of the
-    Stokeslet and O((ρ/d)²) of the rotlet; and ``Cᵀ`` of a flow there is its Faxén terms
-    (mean with the Laplacian, half the vorticity)."""
-    head = PhaseResponse(headed, 0.0).head
+def test_a_head_s_sources_carry_its_flow_and_read_its_faxen_terms(headed):
+    """The point forces ``C h`` at the head's sources have the head's own flow (a sphere's in
+    closed form) from near its surface outwards, to the fit's slip; and ``Cᵀ`` of a linear
+    flow there is its Faxén terms (the velocity at the centre, half the vorticity)."""
+    sphere = Head(3.0)
+    sources = sphere.sources()
     rng = np.random.default_rng(5)
     h = rng.normal(size=6)
     directions = rng.normal(size=(20, 3))
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    errors = []
-    for distance in (20.0, 40.0):
-        x = head.centre + distance * directions
-        exact = head_flow_fields(x, head.centre, headed.head) @ h
-        cluster = np.einsum("abps,sb->pa", stokeslet(x, head.points),
-                            (head.cluster @ h).reshape(6, 3)) / (8 * math.pi)
-        errors.append(np.abs(cluster - exact).max() / np.abs(exact).max())
-    assert errors[0] < 1e-3 and errors[0] / errors[1] > 6  # third order at least
-    # a linear flow u = W x + U: Faxén terms (U + W x_h, half the vorticity)
+    for distance in (3.1, 6.0, 40.0):
+        x = distance * directions
+        exact = head_flow_fields(x, np.zeros(3), sphere) @ h
+        fitted = sources.flow(x) @ h
+        assert np.abs(fitted - exact).max() < 1e-3 * np.abs(exact).max()
+    head = PhaseResponse(headed, 0.0).head  # a spheroid, aspect 1.5
     W, U = rng.normal(size=(3, 3)), rng.normal(size=3)
+    W -= 0.5 * (W + W.T)  # a rigid rotation: the head moves with it
     a = head.cluster.T @ (head.points @ W.T + U).reshape(-1)
     vorticity = np.array([W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]])
-    assert np.allclose(a[:3], U + W @ head.centre, rtol=1e-12)
-    assert np.allclose(a[3:], 0.5 * vorticity, rtol=1e-12)
+    assert np.allclose(a[:3], U + W @ head.centre, rtol=1e-4, atol=1e-4 * np.abs(U).max())
+    assert np.allclose(a[3:], 0.5 * vorticity, rtol=1e-4, atol=1e-4 * np.abs(W).max())
 
 
 def test_swimmers_with_heads_iterative_matches_direct_and_alone_matches_the_solver(headed,

@@ -22,11 +22,14 @@ Two solutions of the same linear system:
 * :meth:`Suspension.solve_direct` – every swimmer's Galerkin unknowns and twist in one dense
   system (for checking).
 
-A head (docs/model.md §8) is coupled through six points on its centre's axes at its root mean
-square radius ρ. Its load h (force and torque on the fluid) goes out as point forces ``C h``
-there, which reproduce its Stokeslet, source dipole and rotlet, images included; the next
-terms are O((ρ/d)⁴) of the Stokeslet and O((ρ/d)²) of the rotlet at distance d. The flow it
-meets there gives its Faxén terms ``a = Cᵀ u`` (the transpose, so reciprocity holds).
+A head (docs/model.md §8) is coupled through its sources (:mod:`.head_sources`): point forces
+inside it, fitted so that their flow is the head's own outside it. Its load h (force and
+torque on the fluid) goes out as the point forces ``C h`` there, images included; the flow it
+meets there gives its Faxén terms ``a = Cᵀ u`` (the transpose: by the reciprocal theorem the
+exact force and torque of a flow regular inside the head, and reciprocity holds). Beside a
+wall the head's own images are not taken through C (that is one reflection) but through its
+resistance beside the wall with every reflection (:func:`~.head_sources.wall_resistance`):
+``a`` gains ``M_w h`` with ``M_w = (R_h + ΔR_w)⁻¹ - R_h⁻¹``.
 """
 
 from __future__ import annotations
@@ -45,15 +48,19 @@ from scipy.sparse.linalg import LinearOperator, gmres
 from .errors import SuperhelixError
 from .filament import FilamentSolver, HeadBalance, Snapshot, Solution, solution_record
 from .head import faxen_rows, head_flow_fields
+from .head_sources import wall_resistance
 from .wall import Wall, blake_image, rotated, stokeslet, wall_green
 
 __all__ = ["Placement", "PhaseResponse", "CoupledResult", "Suspension", "ContactError",
-           "FarRule", "MIN_GAP_RADII", "dipole_flow"]
+           "FarRule", "MIN_GAP_RADII", "MIN_HEAD_GAP", "dipole_flow"]
 
 #: Closest approach allowed between two filaments, or of a filament to the wall, in filament
 #: radii: the point-force (Stokeslet) picture of a neighbour's flow is off by O((a/d)²), a few
 #: per cent at this gap. Contact itself is outside the model.
 MIN_GAP_RADII = 5.0
+#: Nearest a head's bounding sphere may come to the wall, in its radii (a sphere's wall
+#: mobility is within 1e-3 of the exact one there at the default level).
+MIN_HEAD_GAP = 0.5
 #: Far interactions on coarse rules (docs/model.md §9.1): each filament's side of a kernel
 #: across a gap d is interpolated along its parameter from the fewest Gauss–Legendre nodes
 #: that interpolate ``1/|X(s') - p|`` to ``FAR_TOL`` (relative to its variation along the
@@ -284,6 +291,8 @@ class _Member:
         self.head_lab = (None if self.head is None else
                          (self.position + rotation @ self.head.centre,
                           self.position + self.head.points @ rotation.T))
+        #: what a wall adds to the head's mobility, every reflection (set by the suspension)
+        self.wall_mobility: np.ndarray | None = None
         centre = self.lab.mean(axis=0)
         #: bounding sphere (centre, radius) of the nodes
         self.reach = (centre, float(np.sqrt(((self.lab - centre) ** 2).sum(axis=1).max())))
@@ -292,6 +301,11 @@ class _Member:
     def unknowns(self) -> int:
         """Force density components, and the head's load."""
         return self.size + (0 if self.head is None else 6)
+
+    @property
+    def head_points(self) -> int:
+        """Number of the head's source points (0 without a head)."""
+        return 0 if self.head is None else self.head.count
 
     def points(self, rule: FarRule | None) -> np.ndarray:
         """The lab points where this swimmer's flow is felt and emitted: its nodes (or a far
@@ -331,8 +345,8 @@ class _Member:
 
 class _HeadResponse:
     """A head at one phase: its elimination (:class:`~.filament.HeadBalance`), the filament
-    forces of its unit loads (Q, 3, 6), its Faxén rows (6, Q, 3), its centre and its six
-    points in the body frame and the map ``C`` (18 × 6) of its load (force and torque on the
+    forces of its unit loads (Q, 3, 6), its Faxén rows (6, Q, 3), its centre and its source
+    points in the body frame and the map ``C`` (3P × 6) of its load (force and torque on the
     fluid) to point forces there (docs/model.md §9.1)."""
 
     def __init__(self, solver: FilamentSolver, snap: Snapshot, forces: np.ndarray,
@@ -342,15 +356,21 @@ class _HeadResponse:
         self.centre = np.asarray(solver.head_centre, float)
         self.faxen = faxen_rows(snap.X, snap.w, self.centre, solver.head)
         self.radius = solver.head.polar  # bounding sphere
-        rho = math.sqrt(solver.head.mean_square_radius)
-        offsets = rho * np.concatenate([np.eye(3), -np.eye(3)])
-        self.points = self.centre + offsets
-        # p_k = F/6 + T × r_k/(4ρ²) = F/6 - [r_k]× T/(4ρ²)
-        C = np.zeros((6, 3, 6))
-        C[:, :, :3] = np.eye(3) / 6.0
-        C[:, :, 3:] = -np.cross(offsets[:, None, :], np.eye(3)[None, :, :]).transpose(0, 2, 1) \
-            / (4.0 * rho**2)
-        self.cluster = C.reshape(18, 6)
+        self.sources = solver.head.sources()
+        self.points = self.centre + self.sources.points
+        self.cluster = self.sources.cluster
+        self.count = self.sources.count
+        self.resistance = solver.head.resistance()
+
+    def wall_mobility(self, centre: np.ndarray, rotation: np.ndarray, wall: Wall
+                      ) -> np.ndarray:
+        """``M_w = (R_h + ΔR_w)⁻¹ - R_h⁻¹`` (body components, about the head's centre): what
+        the wall adds to the head's mobility with every reflection, for its lab centre and
+        its body axes ``rotation``."""
+        R = self.resistance
+        change = wall_resistance(self.sources, centre, rotation, wall)
+        change = 0.5 * (change + change.T)  # reciprocal; the fit's asymmetry is its error
+        return np.linalg.inv(R + change) - np.linalg.inv(R)
 
 
 class Suspension:
@@ -396,11 +416,12 @@ class Suspension:
                 what = f"swimmer {i}"
                 if m.head is not None:
                     head = float(self.wall.height(m.head_lab[0])) - m.head.radius
-                    if head < m.head.radius:
+                    if head < MIN_HEAD_GAP * m.head.radius:
                         raise ContactError(
                             f"swimmer {i}'s head comes within {head:.3g} of the wall: allowed "
-                            f">= one head radius = {m.head.radius:.3g} (its six points are then "
-                            "off by about 4 % against a sphere's exact wall drag)")
+                            f">= {MIN_HEAD_GAP:g} of its bounding radius = "
+                            f"{MIN_HEAD_GAP * m.head.radius:.3g} (nearer, its sources would "
+                            "need more points than they have)")
                     if head < height:
                         height, what = head, f"swimmer {i}'s head"
                 self._gaps[i, i] = 2.0 * height  # to its own image
@@ -440,6 +461,10 @@ class Suspension:
         x, y = a.points(rows), b.points(cols)
         if self.wall is not None:
             G = wall_green(x, y, self.wall, i != j, a.rotation, b.rotation)
+            if i == j and a.head is not None:
+                # the head's own images go through its wall mobility (every reflection)
+                G[:, :, -a.head_points:, -a.head_points:] = 0.0
+                a.wall_mobility = a.head.wall_mobility(a.head_lab[0], a.rotation, self.wall)
         else:
             G = rotated(stokeslet(x, y), a.rotation, b.rotation)
         P, S = G.shape[2], G.shape[3]
@@ -470,23 +495,28 @@ class Suspension:
                     source = self.members[j]
                     load = (source.snap.w[:, None] * f if cols is None else cols.gather(f))
                     if h is not None:  # the head's point forces on the fluid, C h
-                        load = np.concatenate([load, -(source.head.cluster @ h).reshape(6, 3)])
+                        load = np.concatenate([load, -(source.head.cluster @ h).reshape(-1, 3)])
                     load = loads[key] = load.T.reshape(-1)
                 v = matrix @ load
                 if id(rows) in sums:
                     v = v + sums[id(rows)][1]
                 sums[id(rows)] = (rows, v)
             u = np.zeros((m.size // 3, 3))
-            at_head = np.zeros((6, 3))
+            count = m.head_points
+            at_head = np.zeros((count, 3))
             for rows, v in sums.values():
                 v = v.reshape(3, -1).T
-                if m.head is not None:
-                    at_head += v[-6:]
-                    v = v[:-6]
+                if count:
+                    at_head += v[-count:]
+                    v = v[:-count]
                 u += v if rows is None else rows.spread @ v
-            a = None if m.head is None else m.head.cluster.T @ at_head.reshape(-1)
             scale = -1.0 / (8.0 * math.pi)
-            out.append((u * scale, None if a is None else a * scale))
+            a = None
+            if m.head is not None:
+                a = m.head.cluster.T @ at_head.reshape(-1) * scale
+                if m.wall_mobility is not None:  # its own images, every reflection
+                    a = a + m.wall_mobility @ forces[i][1]
+            out.append((u * scale, a))
         return out
 
     def _kernel(self, i: int, j: int) -> np.ndarray | None:
@@ -506,10 +536,10 @@ class Suspension:
         K = _node_major(G * weights)
         eye = np.eye(3)
         if rows is not None:
-            K = _with_head(np.kron(rows.spread, eye), target.head is not None) @ K
+            K = _with_head(np.kron(rows.spread, eye), target.head_points) @ K
         if cols is not None:
             gather = np.kron(cols.spread.T * cols.weights, eye)
-            K = K @ _with_head(gather, source.head is not None)
+            K = K @ _with_head(gather, source.head_points)
         return K
 
     def _split(self, vector: np.ndarray) -> list[tuple[np.ndarray, np.ndarray | None]]:
@@ -581,9 +611,8 @@ class Suspension:
             proj = np.kron(Pw.T, np.eye(3))  # (3M, 3Q)
             interp = np.kron(P, np.eye(3))  # (3Q, 3M)
             k = A.shape[0]
-            # unknowns (c, h) → node-major loads (3Q + 18)
-            load = np.zeros((m.size + (0 if m.head is None else 18), k + (0 if m.head is None
-                                                                           else 6)))
+            # unknowns (c, h) → node-major loads (3Q + 3P)
+            load = np.zeros((m.size + 3 * m.head_points, k + (0 if m.head is None else 6)))
             load[:m.size, :k] = interp
             if m.head is not None:
                 load[m.size:, k:] = -m.head.cluster
@@ -615,6 +644,8 @@ class Suspension:
                 system[hrows, twist] = -Rh @ head.balance.T
                 rhs[hrows] = Rh @ head.balance.spin
                 system[twist, hrows] = -head.balance.T.T
+                if m.wall_mobility is not None:  # a gains M_w h: its images, every reflection
+                    system[hrows, hrows] += Rh @ m.wall_mobility
             for j, (_, _, _, load, _, _) in enumerate(blocks):
                 K = self._kernel(i, j)
                 if K is None:
@@ -669,7 +700,7 @@ class Suspension:
             sources = m.points(None)
             load = sol.f * m.snap.w[:, None]
             if m.head is not None:
-                load = np.concatenate([load, -(m.head.cluster @ sol.head_load).reshape(6, 3)])
+                load = np.concatenate([load, -(m.head.cluster @ sol.head_load).reshape(-1, 3)])
             G = stokeslet(points, sources)
             if self.wall is not None:
                 G = G + blake_image(points, sources, self.wall)
@@ -711,13 +742,14 @@ def dipole_flow(points: np.ndarray, centre: np.ndarray, moment: np.ndarray) -> n
     return -np.einsum("pijk,jk->pi", dG, moment) / (8.0 * math.pi)
 
 
-def _with_head(matrix: np.ndarray, head: bool) -> np.ndarray:
-    """A node map extended by the identity on a head's six points (18 components)."""
-    if not head:
+def _with_head(matrix: np.ndarray, points: int) -> np.ndarray:
+    """A node map extended by the identity on a head's ``points`` source points."""
+    if not points:
         return matrix
-    out = np.zeros((matrix.shape[0] + 18, matrix.shape[1] + 18))
+    n = 3 * points
+    out = np.zeros((matrix.shape[0] + n, matrix.shape[1] + n))
     out[:matrix.shape[0], :matrix.shape[1]] = matrix
-    out[matrix.shape[0]:, matrix.shape[1]:] = np.eye(18)
+    out[matrix.shape[0]:, matrix.shape[1]:] = np.eye(n)
     return out
 
 

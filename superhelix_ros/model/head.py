@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import GaitError
+from .head_sources import DEFAULT_LEVEL, SPACINGS, HeadSources, head_sources
 
 __all__ = ["Head", "MAX_HEAD_RADIUS", "MAX_HEAD_ASPECT", "MAX_HEAD_GAP", "spheroid_coefficients",
            "head_centre", "head_flow_fields", "faxen_rows"]
@@ -37,8 +38,14 @@ class Head:
     radius: float
     aspect: float = 1.0
     gap: float | None = None
+    #: resolution of its sources (:mod:`.head_sources`): 0 … 3
+    level: int = DEFAULT_LEVEL
 
     def __post_init__(self) -> None:
+        if (isinstance(self.level, bool) or not isinstance(self.level, int | np.integer)
+                or not 0 <= self.level < len(SPACINGS)):
+            raise GaitError(f"head_level = {self.level!r} is out of range: allowed integers "
+                            f"0 <= head_level <= {len(SPACINGS) - 1}")
         for name, low, high, allowed in (
                 ("head_radius", 0.0, MAX_HEAD_RADIUS, f"0 < head_radius <= {MAX_HEAD_RADIUS:g}"),
                 ("head_aspect", 1.0, MAX_HEAD_ASPECT, f"1 <= head_aspect <= {MAX_HEAD_ASPECT:g}"),
@@ -58,16 +65,14 @@ class Head:
                 raise GaitError(f"{name} = {value:g} is out of range: allowed {allowed}")
             object.__setattr__(self, field, value)
 
+    def sources(self) -> HeadSources:
+        """Its fitted sources at its level (cached per shape)."""
+        return head_sources(self.radius, self.aspect, int(self.level))
+
     @property
     def polar(self) -> float:
         """The polar semi-axis (along z)."""
         return self.aspect * self.radius
-
-    @property
-    def mean_square_radius(self) -> float:
-        """``(2b² + (aspect·b)²)/3``: b² for a sphere; the isotropic part of a spheroid's
-        second moment, used for its source dipole and Faxén Laplacian."""
-        return (2.0 + self.aspect**2) * self.radius**2 / 3.0
 
     def resistance(self) -> np.ndarray:
         """6×6 resistance about the head's centre (force and torque on the fluid for its
@@ -127,21 +132,22 @@ def head_centre(head: Head, lowest: float, filament_radius: float) -> np.ndarray
 
 def head_flow_fields(X: np.ndarray, centre: np.ndarray, head: Head) -> np.ndarray:
     """Flow of the head at the points X (Q, 3) per unit force (columns 0–2) and torque (3–5)
-    it exerts on the fluid, shape (Q, 3, 6), μ = 1:
+    it exerts on the fluid, shape (Q, 3, 6), μ = 1.
 
+    A sphere's is exact in closed form (Stokeslet, source dipole, rotlet):
     ``u = (1/8π) [G + (b²/6) ∇²G]·F + (1/8π) T × r / r³`` with ``G = I/r + r r/r³``,
-    ``∇²G = 2I/r³ - 6 r r/r⁵``: for a sphere its exact flow (Stokeslet, source dipole, rotlet).
-    For a spheroid the same singularities at its centre with b² replaced by
-    :attr:`Head.mean_square_radius` (continuous at aspect 1); its anisotropic second moment is
-    neglected (relatively O((aspect·b/d)²) at distance d).
+    ``∇²G = 2I/r³ - 6 r r/r⁵``. A spheroid's is that of its fitted sources
+    (:mod:`.head_sources`), exact to their surface slip.
     """
+    if head.aspect != 1.0:
+        return head.sources().flow(np.asarray(X, float) - centre)
     r = X - centre
     inv = 1.0 / np.linalg.norm(r, axis=-1)
     n = r * inv[:, None]
     nn = n[:, :, None] * n[:, None, :]
     eye = np.eye(3)[None]
     G = (eye + nn) * inv[:, None, None]
-    G += (head.mean_square_radius / 6.0) * (2.0 * eye - 6.0 * nn) * (inv**3)[:, None, None]
+    G += (head.radius**2 / 6.0) * (2.0 * eye - 6.0 * nn) * (inv**3)[:, None, None]
     out = np.empty((X.shape[0], 3, 6))
     out[:, :, :3] = G / (8.0 * math.pi)
     # T × r / r³: column j is e_j × r / r³
@@ -153,8 +159,9 @@ def head_flow_fields(X: np.ndarray, centre: np.ndarray, head: Head) -> np.ndarra
 def faxen_rows(X: np.ndarray, w: np.ndarray, centre: np.ndarray, head: Head) -> np.ndarray:
     """The filament's flow at the head, as the linear map of the force density f (fluid on
     filament, on the nodes X with weights w) to the six numbers of the Faxén laws, shape
-    (6, Q, 3): ``u_F = (1 + (b²/6)∇²) u(x_h)`` (b² the mean square radius) and ``ω/2 (x_h)`` where
+    (6, Q, 3): for a sphere ``u_F = (1 + (b²/6)∇²) u(x_h)`` and ``ω/2 (x_h)`` where
     ``u(x) = (1/8π) ∫ G(x - X(s))·(-f(s)) ds``. By the reciprocal theorem these rows are the
-    transposes of :func:`head_flow_fields` times the weights (the same Green's functions)."""
+    transposes of :func:`head_flow_fields` times the weights (the same Green's functions), for
+    a spheroid too."""
     fields = head_flow_fields(X, centre, head)  # (Q, 3, 6)
     return -(fields * w[:, None, None]).transpose(2, 0, 1)

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
+from .coupling import Placement, Suspension
 from .errors import GaitError
 from .gait import Gait
 from .geometry import RigidHelix
 from .kinematics import rotation_z
 from .resolution import Resolution, default_resolution
 from .solvers import make_solver
+from .wall import Wall
 
 __all__ = ["helix_resistance", "gait_resistance"]
 
@@ -22,6 +25,8 @@ ESTIMATE_MODES = 0.85
 
 #: Largest phase a frozen gait may be asked at (beyond, a float keeps too few digits of it).
 MAX_PHASE = 1e6
+#: Largest distance of a wall (model lengths; beyond, the images are round-off).
+MAX_WALL_DISTANCE = 1e6
 
 
 def _estimate(solver, t: float, R: np.ndarray) -> float | None:
@@ -32,6 +37,11 @@ def _estimate(solver, t: float, R: np.ndarray) -> float | None:
     if solver.model != "sbt" or solver.resolution.modes < 3:
         return None
     coarse = solver.resistance(t, modes=max(2, int(ESTIMATE_MODES * solver.resolution.modes)))
+    return _block_change(R, coarse)
+
+
+def _block_change(R: np.ndarray, coarse: np.ndarray) -> float:
+    """The largest change of an entry of a 3×3 block, relative to the block's largest."""
     changes = []
     for rows in (slice(0, 3), slice(3, 6)):
         for cols in (slice(0, 3), slice(3, 6)):
@@ -61,14 +71,38 @@ def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, *, model:
 
 
 def gait_resistance(gait: Gait, t: float = 0.0, *, model: str = "sbt",
-                    modes: int | None = None) -> tuple[np.ndarray, Resolution, float | None]:
+                    modes: int | None = None, wall_distance: float | None = None
+                    ) -> tuple[np.ndarray, Resolution, float | None]:
     """6×6 resistance matrix of a gait (with its head) frozen at the phase t, body frame
     (μ = 1): the c = 0 frame's ``R_0(t)`` turned by the shape rotation ``Q = R_z(-Kct)``,
-    ``R = diag(Q, Q) R_0 diag(Q, Q)ᵀ``; its resolution and error estimate."""
+    ``R = diag(Q, Q) R_0 diag(Q, Q)ᵀ``; its resolution and error estimate. With
+    ``wall_distance`` H, beside the no-slip plane x = -H (normal +x; the body axis z parallel
+    to it, as ``superhelix interact`` places a swimmer), every image and the head's every
+    reflection included (:meth:`~.coupling.Suspension.resistance`); the estimate is then the
+    larger change at 0.85 × the modes and with the head's sources a level coarser."""
     if not (math.isfinite(t) and abs(t) <= MAX_PHASE):
         raise GaitError(f"t = {t:g} is out of range: allowed a finite phase, |t| <= "
                         f"{MAX_PHASE:g}")
     solver = make_solver(gait, model=model, modes=modes)
-    R0 = solver.resistance(t)
     turn = np.kron(np.eye(2), rotation_z(-gait.K * gait.c * t))
-    return turn @ R0 @ turn.T, solver.resolution, _estimate(solver, t, R0)
+    if wall_distance is None:
+        R0 = solver.resistance(t)
+        return turn @ R0 @ turn.T, solver.resolution, _estimate(solver, t, R0)
+    if not (math.isfinite(wall_distance) and 0 < wall_distance <= MAX_WALL_DISTANCE):
+        raise GaitError(f"wall distance = {wall_distance:g} is out of range: allowed "
+                        f"0 < H <= {MAX_WALL_DISTANCE:g} model lengths")
+    wall = Wall(np.array([-wall_distance, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+
+    def beside(s) -> np.ndarray:
+        return Suspension([Placement(s, t, rotation_z(-gait.K * gait.c * t))], wall
+                          ).resistance()
+
+    R0 = beside(solver)
+    coarse = [make_solver(gait, model=model, modes=max(
+        2, int(ESTIMATE_MODES * solver.resolution.modes)))]
+    if gait.head is not None and gait.head.level > 0:  # the head's sources a level coarser
+        coarse.append(make_solver(gait.replace(head=replace(gait.head,
+                                                            level=gait.head.level - 1)),
+                                  model=model, modes=solver.resolution.modes))
+    estimate = max(_block_change(R0, beside(s)) for s in coarse)
+    return turn @ R0 @ turn.T, solver.resolution, estimate
