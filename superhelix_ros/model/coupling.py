@@ -124,7 +124,7 @@ class PhaseResponse:
         self._mobility: np.ndarray | None = None
         self.size = 3 * self.snap.X.shape[0]
         #: the head (None without): its elimination, the forces of its unit loads on the
-        #: filament, its Faxén rows and its six points (:class:`_HeadResponse`)
+        #: filament, its Faxén rows and its source points (:class:`_HeadResponse`)
         self.head = None if balance is None else _HeadResponse(solver, self.snap, forces,
                                                                balance)
         self._alone: np.ndarray | None = None
@@ -309,7 +309,7 @@ class _Member:
 
     def points(self, rule: FarRule | None) -> np.ndarray:
         """The lab points where this swimmer's flow is felt and emitted: its nodes (or a far
-        rule's), then the head's six points."""
+        rule's), then the head's source points."""
         nodes = self.lab if rule is None else self.position + rule.X @ self.rotation.T
         return nodes if self.head is None else np.concatenate([nodes, self.head_lab[1]])
 

@@ -99,8 +99,9 @@ TEXTS = {
         ("Efficiency 6πbŨ²/⟨P⟩ (the power to tow the head at the mean speed over the power) of "
          "a regular helix turned behind a sphere of radius b, N helical wavelengths, filament "
          "radius a = 0.02, helix radius 1. Left: against the pitch angle at b = 1.5; right: "
-         "against the length L/b at 45°. Higdon found the best wave near 45° and the best "
-         "length near ten head radii.")),
+         "against the length L/b at 45°. Each curve varies one parameter at a fixed N; "
+         "Higdon's optimum over both (about 45°, about ten head radii) compares with the "
+         "package's joint optimum, 35–40° and 12–15 head radii (docs/model.md §8.1).")),
     "stepout": (
         "Magnetic steering: a rigid helix with a head in a rotating field",
         ("Dots: mean axial speed of the simulated helix (moment across its axis) against the "
