@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from superhelix_ros.cli import main
+from superhelix_ros.model.certify import swim
 from superhelix_ros.model.chirality import Chirality
 from superhelix_ros.model.coupling import Placement, Suspension
 from superhelix_ros.model.head import Head
@@ -217,3 +218,17 @@ def test_superhelix_resistance_beside_a_wall_prints_the_coupled_resistance(capsy
     assert main(["resistance", "--turns", "2", "--pitch-angle", "40", "--eps", "0.01",
                  "--wall-distance", "3"]) == 2
     assert "--wall-distance needs a gait" in capsys.readouterr().err
+
+
+def test_a_swimmer_s_speed_with_an_elongated_head_converges_under_refining_the_head():
+    """A regular helix (c = 1) behind a spheroidal head of aspect 2 and radius 1, at one fixed
+    resolution of the filament: Ũ and η change by under 1e-5 from level 1 to 2, less than from
+    level 0 to 1."""
+    gait = gait_from(None, Chirality.parse("same"), R=1, K=1, r=0, c=1, N=2, a=0.02)
+    base = swim(gait.replace(head=Head(1.0, 2.0)))
+    runs = [swim(gait.replace(head=Head(1.0, 2.0, level=level)), resolution=base.resolution)
+            for level in (0, 1, 2)]
+    for key in ("U_tilde", "eta"):
+        values = [getattr(r, key) for r in runs]
+        assert abs(values[1] - values[2]) < 1e-5 * values[2]
+        assert abs(values[1] - values[2]) < abs(values[0] - values[1])
