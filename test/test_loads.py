@@ -206,6 +206,31 @@ def test_a_constant_load_superposes_on_the_free_swimming_as_a_direct_solve_predi
             np.linspace(0, PERIOD, steps + 1))[-1].pose.x) > 0.1  # the load matters
 
 
+def test_with_c_nonzero_integrate_turns_a_body_moment_with_the_body_frame_as_the_stepper():
+    """c = 0.4 with a head, a magnetic moment fixed in the body in a rotating field and a
+    body-frame torque: integrate on the gait's solver (its c = 0 frame, turned back by
+    R_z(-Kct)), integrate on a solver of the c = 0.4 centreline itself (the body frame, the
+    head not spinning) and the node's stepper give one trajectory."""
+    g = Gait(R=1.0, K=0.3, r=0.4, c=0.4, N=1.0, a=0.05, chirality=-1, head=Head(0.8))
+    res = Resolution(41, 6, 12, 16)
+    result = swim(g, resolution=res)
+    swimmer = Swimmer(g, result.signals, result.solver.head_centre)
+    load = Load(torque=[0.0, 0.5, 0.0], frame="body", moment=[2.0, 0.0, 0.0],
+                field=[0.0, 1.0, 0.3], field_rate=0.2)
+    steps = 64
+    c0 = make_solver(g, resolution=res)
+    assert c0.frame_spin == pytest.approx(g.K * g.c)
+    body = type(c0)(g.superhelix, res, g.head, c0.head_centre)  # the body frame: no spin
+    assert body.frame_spin == 0.0
+    end = swimmer.trajectory(np.linspace(0, PERIOD, steps + 1), load=load)[-1].pose
+    for solver in (c0, body):
+        direct = integrate(solver, PERIOD, steps, load=load)[1][-1]
+        assert np.abs(end.x - direct.x).max() < 1e-5 * np.linalg.norm(direct.x)
+        assert np.abs(end.q - direct.q).max() < 1e-5
+    free = integrate(c0, PERIOD, steps)[1][-1]
+    assert np.linalg.norm(free.x - end.x) > 0.05 * np.linalg.norm(free.x)  # the load acts
+
+
 def test_a_rotating_field_is_followed_below_step_out_and_lost_above():
     g = Gait(R=0.5, K=2.0, r=0.0, c=0.0, N=3, a=0.03, chirality=1, head=Head(1.0))
     result = swim(g)

@@ -131,6 +131,9 @@ class FilamentSolver(ABC):
         self.head_centre = None if head_centre is None else np.asarray(head_centre, float)
         #: the head's angular velocity about z relative to the frame of the solve (Kc)
         self.spin = float(spin)
+        #: the solve frame's turn rate relative to the body frame: Kc for a gait's c = 0
+        #: frame (set by :func:`~.solvers.make_solver`), 0 when the frame is the body's
+        self.frame_spin = 0.0
         self.curve = curve
         self.resolution = resolution
         self.length0 = arc_length(curve, 0.0)

@@ -44,9 +44,12 @@ def make_solver(gait: Gait | Centreline, *, model: str = "sbt",
             resolution = default_resolution(gait.minor_waves, gait.steepness, modes=modes)
         curve = gait.replace(c=0.0).superhelix
         if gait.head is None:
-            return cls(curve, resolution)
-        centre = head_centre(gait.head, curve.lowest_point, gait.a)
-        return cls(curve, resolution, gait.head, centre, gait.K * gait.c)
+            solver = cls(curve, resolution)
+        else:
+            centre = head_centre(gait.head, curve.lowest_point, gait.a)
+            solver = cls(curve, resolution, gait.head, centre, gait.K * gait.c)
+        solver.frame_spin = gait.K * gait.c
+        return solver
     if resolution is None:
         raise SuperhelixError("a centreline other than a gait needs an explicit resolution")
     return cls(gait, resolution)

@@ -192,20 +192,25 @@ def integrate(solver: FilamentSolver, t_end: float, steps: int,
               ) -> tuple[np.ndarray, list[Pose], np.ndarray]:
     """General time integrator: a direct solve at every stage (any c; the body frame need
     not be periodic): Magnus steps (two stages), or with a pose-dependent ``load`` (inside the
-    force balance of every solve) Runge–Kutta–Munthe-Kaas steps (four stages). The solver's
-    frame is the body frame (solve c ≠ 0 directly). Returns times, poses and the body twists
-    at the stage points."""
+    force balance of every solve) Runge–Kutta–Munthe-Kaas steps (four stages). The poses are
+    the body frame's. A solver of a gait (:func:`~.solvers.make_solver`) solves in its c = 0
+    frame, turned from the body's by ``R_z(-Kct)`` (its ``frame_spin`` Kc): the load goes into
+    that frame by :func:`c0_wrench` and the twist comes back by :func:`body_twist`, as in the
+    swimmer's stepper; a solver of a c ≠ 0 centreline (``frame_spin`` 0) solves in the body
+    frame directly. Returns times, poses and the body twists at the stage points."""
     pose = Pose.identity() if pose is None else pose
     dt = t_end / steps
     twists: list[np.ndarray] = []
     centre = solver.head_centre
+    kc = solver.frame_spin
 
     def twist(t: float, at: Pose | None = None) -> np.ndarray:
         wrench = None
         if load is not None and load.active:
-            wrench = load.body_wrench(t, (pose if at is None else at).rotation, centre)
+            wrench = c0_wrench(load.body_wrench(t, (pose if at is None else at).rotation,
+                                                centre), kc, t)
         sol = solver.solve(t, load=wrench)
-        xi = np.concatenate([sol.U, sol.Omega])
+        xi = body_twist(np.concatenate([sol.U, sol.Omega]), kc, t)
         twists.append(xi)
         return xi
 
