@@ -22,8 +22,9 @@ Two solutions of the same linear system:
 * :meth:`Suspension.solve_direct` – every swimmer's Galerkin unknowns and twist in one dense
   system (for checking).
 
-A head (docs/model.md §8) is coupled through its sources (:mod:`.head_sources`): point forces
-inside it, fitted so that their flow is the head's own outside it. Its load h (force and
+A head (docs/model.md §8) is coupled through its sources (:mod:`.head_sources`, a level
+coarser than its own: they are seen from a head radius away at least): point forces inside it,
+fitted so that their flow is the head's own outside it. Its load h (force and
 torque on the fluid) goes out as the point forces ``C h`` there, images included; the flow it
 meets there gives its Faxén terms ``a = Cᵀ u`` (the transpose: by the reciprocal theorem the
 exact force and torque of a flow regular inside the head, and reciprocity holds). Beside a
@@ -356,10 +357,11 @@ class _HeadResponse:
         self.centre = np.asarray(solver.head_centre, float)
         self.faxen = faxen_rows(snap.X, snap.w, self.centre, solver.head)
         self.radius = solver.head.polar  # bounding sphere
-        self.sources = solver.head.sources()
-        self.points = self.centre + self.sources.points
-        self.cluster = self.sources.cluster
-        self.count = self.sources.count
+        self.sources = solver.head.sources()  # beside a wall, every reflection
+        far = solver.head.far_sources()  # towards the others and the images
+        self.points = self.centre + far.points
+        self.cluster = far.cluster
+        self.count = far.count
         self.resistance = solver.head.resistance()
 
     def wall_mobility(self, centre: np.ndarray, rotation: np.ndarray, wall: Wall

@@ -69,6 +69,12 @@ class Head:
         """Its fitted sources at its level (cached per shape)."""
         return head_sources(self.radius, self.aspect, int(self.level))
 
+    def far_sources(self) -> HeadSources:
+        """Its sources a level coarser (level 0 at most): how others and the images see it,
+        from at least a head radius away, where its flow is far smoother than at its
+        surface."""
+        return head_sources(self.radius, self.aspect, max(0, int(self.level) - 1))
+
     @property
     def polar(self) -> float:
         """The polar semi-axis (along z)."""
