@@ -51,7 +51,7 @@ from .model.loaded_motion import (
 )
 from .model.loads import LOAD_FRAMES, MAX_FIELD_RATE, Load
 from .model.record import strict_json
-from .model.resistance import gait_resistance
+from .model.resistance import gait_resistance, head_error
 from .model.species import wavelength_factor
 from .progress import ProgressBar
 from .ros.launch import DELEGATED, delegate
@@ -549,12 +549,15 @@ def cmd_resistance(args: argparse.Namespace) -> int:
     """``superhelix resistance``: 6×6 resistance matrix of a rigid helix, or of a gait frozen
     at the phase ``--t`` (with its head)."""
     helix = [args.turns, args.pitch_angle, args.eps]
-    if args.wall_distance is not None and any(v is not None for v in helix):
-        raise SuperhelixError("--wall-distance needs a gait (--species or --R --K --r --N --a), "
-                              "not a rigid helix")
     gaitwise = args.species is not None or any(
         getattr(args, k) is not None for k in (*GAIT_FIELDS, "chirality", "head_radius",
                                                "head_aspect", "head_gap", "t"))
+    if args.wall_distance is not None and not gaitwise:
+        raise SuperhelixError("--wall-distance needs a gait (--species or --R --K --r --N --a), "
+                              "not a rigid helix")
+    if args.wall_distance is not None and args.model != "sbt":
+        raise SuperhelixError(f"--wall-distance needs --model sbt (the wall is coupled through "
+                              f"the non-local model): --model {args.model}")
     if gaitwise and any(v is not None for v in helix):
         raise SuperhelixError("give a rigid helix (--turns --pitch-angle --eps) or a gait "
                               "(--species or --R --K --r --N --a), not both")
@@ -584,22 +587,30 @@ def cmd_resistance(args: argparse.Namespace) -> int:
         what = {"turns": args.turns, "pitch_angle": args.pitch_angle, "eps": args.eps}
         title = (f"rigid helix: {args.turns:g} turns, pitch angle {args.pitch_angle:g} deg, "
                  f"eps = {args.eps:g}")
+    head_slip = (head_error(gait, args.wall_distance is not None)
+                 if gaitwise and args.model == "sbt" else 0.0)
     wall = time.perf_counter() - start
     smallest = float(np.linalg.eigvalsh(0.5 * (R + R.T))[0])
     physical = smallest > 0  # Stokes drag dissipates: R must be positive definite
     if args.json:
         print(json.dumps({"R": R.tolist(), **what, "model": args.model, "modes": res.modes,
-                          "error_estimate": estimate, "positive_definite": physical,
+                          "error_estimate": estimate, "head_slip": head_slip or None,
+                          "positive_definite": physical,
                           "wall_time": wall}))
     else:
         _print_resistance(f"{title}, model {args.model}, modes {res.modes}", R, wall,
-                          "RFT: no modes to estimate" if estimate is None else
+                          ("RFT: no modes to estimate" if args.model == "rft" else
+                           f"no error estimate: {res.modes} modes are too few to compare with "
+                           "fewer") if estimate is None else
                           f"error estimate {estimate:.1e} (the largest change of an entry at "
                           f"{int(0.85 * res.modes)} modes"
                           + (", or with the head's sources a level coarser"
                              if args.wall_distance is not None and gaitwise
                              and gait.head is not None else "")
-                          + ", relative to the largest entry of its 3x3 block)")
+                          + ", relative to the largest entry of its 3x3 block"
+                          + ("" if not head_slip else
+                             f"; at least the head's surface slip {head_slip:.1e}")
+                          + ")")
     if not physical:
         limit = definiteness_limit(eps) if args.model == "sbt" else None
         hint = (f" ({res.modes} modes, definiteness limit {limit} at eps = {eps:g}: "
@@ -896,7 +907,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="sbt (default) or rft")
     res.add_argument("--wall-distance", type=float, metavar="H",
                      help="gait: beside the no-slip plane x = -H, parallel to the body axis "
-                          "(as interact places it; model lengths, sbt only)")
+                          "(as interact places it; model lengths, 0 < H <= 1e7, sbt only; the "
+                          "filament must stay 5 filament radii and the head half its equatorial "
+                          "radius from the wall)")
     res.add_argument("--json", action="store_true", help="one JSON object on stdout")
     ana = sub.add_parser(
         "analyze", help="durations, counts and mean velocities of a bag",

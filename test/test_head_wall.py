@@ -13,9 +13,14 @@ import pytest
 from superhelix_ros.cli import main
 from superhelix_ros.model.certify import swim
 from superhelix_ros.model.chirality import Chirality
-from superhelix_ros.model.coupling import Placement, Suspension
+from superhelix_ros.model.coupling import ContactError, Placement, Suspension
 from superhelix_ros.model.head import Head
-from superhelix_ros.model.head_sources import head_sources, surface_slip, wall_resistance
+from superhelix_ros.model.head_sources import (
+    head_sources,
+    sphere_wall_resistance,
+    surface_slip,
+    wall_resistance,
+)
 from superhelix_ros.model.kinematics import rotation_z
 from superhelix_ros.model.solvers import make_solver
 from superhelix_ros.model.species import gait_from
@@ -232,3 +237,56 @@ def test_a_swimmer_s_speed_with_an_elongated_head_converges_under_refining_the_h
         values = [getattr(r, key) for r in runs]
         assert abs(values[1] - values[2]) < 1e-5 * values[2]
         assert abs(values[1] - values[2]) < abs(values[0] - values[1])
+
+
+def test_a_head_near_a_wall_is_judged_by_its_own_surface_and_named_when_it_crosses():
+    """The clearance is the spheroid's own (its tilt towards the wall included), not its
+    bounding sphere's: an aspect-5 head lying along the wall 3 radii clear runs; tilted
+    into the wall it is refused; through the wall it is said to cross it."""
+    gait = gait_from(None, Chirality.parse("same"), R=1, K=1, r=0, c=0, N=2, a=0.02)
+    solver = make_solver(gait.replace(head=Head(0.5, 5.0)))
+    centre = solver.head_centre
+    # its bounding sphere (radius 2.5) would reach 0.5 through this wall
+    along = Suspension([Placement(solver, 0.0)], Wall(np.array([-2.0, 0, 0]),
+                                                       np.array([1.0, 0, 0])))
+    assert along._head_clearance(along.members[0]) == pytest.approx(1.5)
+    tilt = np.array([[math.cos(0.5), 0, math.sin(0.5)], [0, 1, 0],
+                     [-math.sin(0.5), 0, math.cos(0.5)]])
+    with pytest.raises(ContactError, match="swimmer 0's head c"):
+        Suspension([Placement(solver, 0.0, tilt, -tilt @ centre)],
+                   Wall(np.array([-1.0, 0, 0]), np.array([1.0, 0, 0])))
+    with pytest.raises(ContactError, match=r"swimmer 0's head crosses the wall \(its nearest "
+                                           r"point 0.3 behind it\)"):
+        Suspension([Placement(solver, 0.0)], Wall(np.array([-0.2, 0, 0]),
+                                                   np.array([1.0, 0, 0])))
+
+
+def test_resistance_beside_a_wall_says_what_it_cannot_estimate_and_counts_a_slender_head(
+        capsys):
+    """Two modes are too few for an estimate (none is claimed); a head capped in points has
+    its surface slip in the estimate; RFT is refused with the option named."""
+    args = ["resistance", "--R", "1", "--K", "1", "--r", "0", "--c", "0", "--N", "2", "--a",
+            "0.02", "--chirality", "same", "--head-radius", "1.5", "--wall-distance", "6"]
+    assert main(args + ["--modes", "2"]) == 0
+    assert "no error estimate: 2 modes are too few" in capsys.readouterr().out
+    assert main(args + ["--head-aspect", "5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["head_slip"] > 1e-3 and out["error_estimate"] >= out["head_slip"]
+    assert main(args + ["--model", "rft"]) == 2
+    assert "--wall-distance needs --model sbt" in capsys.readouterr().err
+
+
+def test_a_sphere_s_wall_resistance_from_its_table_is_the_direct_fit_for_any_wall_and_turn():
+    """The table in b/h, turned by the wall's normal and the body axes, against the fit at the
+    pose itself (random normals, rotations and heights from 1.5 to 1e5 radii)."""
+    sources = head_sources(1.5, 1.0, 2)
+    rng = np.random.default_rng(3)
+    for h in (1.5, 2.2, 4.0, 30.0, 1e5):
+        normal = rng.normal(size=3)
+        normal /= np.linalg.norm(normal)
+        turn, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        turn *= np.sign(np.linalg.det(turn))
+        centre = rng.normal(size=3)
+        direct = wall_resistance(sources, centre, turn, Wall(centre - 1.5 * h * normal, normal))
+        table = sphere_wall_resistance(sources, 1.5 * h, normal, turn)
+        assert np.abs(table - direct).max() < 1e-5 * np.abs(direct).max()

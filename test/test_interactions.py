@@ -473,7 +473,7 @@ def test_coupled_motion_refuses_bad_settings_and_a_start_in_contact():
     with pytest.raises(SuperhelixError, match=r"periods = 0.01: allowed 0.25 to 25000 at 8"):
         CoupledMotion([SwimmerStart(gait)]).run(0.01)
     touching = [SwimmerStart(gait), SwimmerStart(gait)]  # the same place
-    with pytest.raises(ContactError, match="swimmers 0 and 1 come within 0"):
+    with pytest.raises(ContactError, match="swimmers 0 and 1 touch or overlap: allowed >= 5"):
         CoupledMotion(touching).run(1.0)
 
 

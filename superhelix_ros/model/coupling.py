@@ -49,7 +49,7 @@ from scipy.sparse.linalg import LinearOperator, gmres
 from .errors import SuperhelixError
 from .filament import FilamentSolver, HeadBalance, Snapshot, Solution, solution_record
 from .head import faxen_rows, head_flow_fields
-from .head_sources import wall_resistance
+from .head_sources import sphere_wall_resistance, wall_resistance
 from .wall import Wall, blake_image, rotated, stokeslet, wall_green
 
 __all__ = ["Placement", "PhaseResponse", "CoupledResult", "Suspension", "ContactError",
@@ -357,6 +357,7 @@ class _HeadResponse:
         self.centre = np.asarray(solver.head_centre, float)
         self.faxen = faxen_rows(snap.X, snap.w, self.centre, solver.head)
         self.radius = solver.head.polar  # bounding sphere
+        self.equatorial = solver.head.radius
         self.sources = solver.head.sources()  # beside a wall, every reflection
         far = solver.head.far_sources()  # towards the others and the images
         self.points = self.centre + far.points
@@ -370,7 +371,11 @@ class _HeadResponse:
         the wall adds to the head's mobility with every reflection, for its lab centre and
         its body axes ``rotation``."""
         R = self.resistance
-        change = wall_resistance(self.sources, centre, rotation, wall)
+        if self.sources.aspect == 1.0:  # a sphere's, from its table in b/h
+            change = sphere_wall_resistance(self.sources, float(wall.height(centre)),
+                                            wall.normal, rotation)
+        else:
+            change = wall_resistance(self.sources, centre, rotation, wall)
         change = 0.5 * (change + change.T)  # reciprocal; the fit's asymmetry is its error
         return np.linalg.inv(R + change) - np.linalg.inv(R)
 
@@ -417,13 +422,16 @@ class Suspension:
                 height = float(self.wall.height(m.lab).min())
                 what = f"swimmer {i}"
                 if m.head is not None:
-                    head = float(self.wall.height(m.head_lab[0])) - m.head.radius
-                    if head < MIN_HEAD_GAP * m.head.radius:
+                    head = self._head_clearance(m)
+                    least = MIN_HEAD_GAP * m.head.equatorial
+                    if head < 0:
+                        raise ContactError(f"swimmer {i}'s head crosses the wall (its nearest "
+                                           f"point {-head:.4g} behind it)")
+                    if head < least:
                         raise ContactError(
-                            f"swimmer {i}'s head comes within {head:.3g} of the wall: allowed "
-                            f">= {MIN_HEAD_GAP:g} of its bounding radius = "
-                            f"{MIN_HEAD_GAP * m.head.radius:.3g} (nearer, its sources would "
-                            "need more points than they have)")
+                            f"swimmer {i}'s head comes within {head:.4g} of the wall: allowed "
+                            f">= {MIN_HEAD_GAP:g} of its equatorial radius = {least:.4g} "
+                            "(nearer, its sources would need more points than they have)")
                     if head < height:
                         height, what = head, f"swimmer {i}'s head"
                 self._gaps[i, i] = 2.0 * height  # to its own image
@@ -440,11 +448,26 @@ class Suspension:
                 self._gaps[i, j] = gap
                 self.closest = min(self.closest, gap)
                 least = MIN_GAP_RADII * max(radius, members[j].solver.curve.radius)
-                if gap < least:
-                    raise ContactError(
-                        f"swimmers {i} and {j} come within {gap:.3g} of each other: allowed "
-                        f">= {MIN_GAP_RADII:g} filament radii = {least:.3g} (contact is "
-                        "outside the model)")
+                heads = [x.head.equatorial for x in (m, members[j]) if x.head is not None]
+                near = MIN_HEAD_GAP * min(heads) if heads else 0.0
+                if gap < max(least, near):
+                    where = (f"come within {gap:.4g} of each other" if gap > 0 else
+                             "touch or overlap")
+                    allowed = (f"{MIN_GAP_RADII:g} filament radii = {least:.4g} (contact is "
+                               "outside the model)" if least >= near else
+                               f"{MIN_HEAD_GAP:g} of a head's equatorial radius = {near:.4g} "
+                               "(nearer, its sources would need more points than they have; "
+                               "heads count as their bounding spheres)")
+                    raise ContactError(f"swimmers {i} and {j} {where}: allowed >= {allowed}")
+
+    def _head_clearance(self, m: _Member) -> float:
+        """The distance from the wall of the nearest point of m's head (a spheroid of
+        semi-axes b, b, c about its lab axis d): its centre's height less its support
+        ``√(b² + (c² - b²)(n·d)²)`` along the wall's normal n."""
+        head = m.head
+        tilt = float(self.wall.normal @ m.rotation[:, 2])
+        reach = math.sqrt(head.equatorial**2 + (head.radius**2 - head.equatorial**2) * tilt**2)
+        return float(self.wall.height(m.head_lab[0])) - reach
 
     def _blocks(self, i: int, j: int) -> None:
         """The kernels of ``K_ij`` and ``K_ji`` (i <= j) between the points of each

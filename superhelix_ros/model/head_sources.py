@@ -15,7 +15,8 @@ grow with the aspect ratio; beyond :data:`MAX_POINTS` the spacing is widened to 
 
 The same sources carry the head's load into the wall's image system (Blake's images of each
 point force are exact), so the head's resistance beside a wall, every reflection included,
-is one more fit (:func:`wall_resistance`).
+is one more fit (:func:`wall_resistance`). A sphere's depends only on its height: it is
+tabulated once in b/h (:func:`sphere_wall_resistance`, within 1e-5 of the fit at level 1).
 """
 
 from __future__ import annotations
@@ -29,9 +30,13 @@ import scipy.linalg
 
 from .wall import Wall, stokeslet, wall_green
 
-__all__ = ["HeadSources", "head_sources", "wall_resistance", "surface_slip", "SPACINGS",
+__all__ = ["HeadSources", "head_sources", "wall_resistance", "sphere_wall_resistance",
+           "surface_slip", "SPACINGS",
            "SOURCE_DEPTH", "DEFAULT_LEVEL", "rigid_velocities"]
 
+#: Nearest a sphere's surface may come to a wall, in its radii (its table's range; the
+#: coupling's own limit is :data:`~.coupling.MIN_HEAD_GAP`, the same).
+MIN_WALL_GAP = 0.5
 #: Ring spacing over depth, by level (0 coarsest).
 SPACINGS = (1.0, 0.7, 0.5, 0.35)
 #: Source depth times the larger principal curvature.
@@ -39,8 +44,9 @@ SOURCE_DEPTH = 0.5
 #: The level used unless one is asked for.
 DEFAULT_LEVEL = 1
 #: Most source points of a head (a slender head gets a coarser spacing than its level's:
-#: the fit's matrix is then about 100 MB, its slip is what :func:`surface_slip` says).
-MAX_POINTS = 800
+#: the fit's matrix is then about 60 MB and the process peaks near 0.4 GB while fitting; its
+#: slip is what :func:`surface_slip` says).
+MAX_POINTS = 600
 
 
 @dataclass(frozen=True)
@@ -57,12 +63,26 @@ class HeadSources:
     radius: float
     aspect: float
     spacing: float
+    level: int
 
     @functools.cached_property
     def inverse(self) -> np.ndarray:
         """The fit's pseudo-inverse (3P × 3M): surface velocities → strengths (computed when
         a wall first needs it)."""
-        return np.linalg.pinv(_matrix(self.surface, self.points), rcond=1e-13)
+        Q, R = scipy.linalg.qr(_matrix(self.surface, self.points), mode="economic",
+                               overwrite_a=True, check_finite=False)
+        return scipy.linalg.solve_triangular(R, Q.T, check_finite=False)
+
+    @functools.cached_property
+    def slip(self) -> float:
+        """:func:`surface_slip` of this fit (computed once)."""
+        return surface_slip(self)
+
+    @property
+    def capped(self) -> bool:
+        """Whether :data:`MAX_POINTS` widened the spacing beyond its level's (the level below
+        may then be no coarser)."""
+        return self.spacing > SPACINGS[self.level]
 
     @property
     def count(self) -> int:
@@ -149,7 +169,7 @@ def head_sources(radius: float, aspect: float, level: int = DEFAULT_LEVEL) -> He
                            lapack_driver="gelsy", check_finite=False)[0]
     R = _loads(q, points)
     return HeadSources(points, q @ np.linalg.inv(R), surface, R, float(radius), float(aspect),
-                       spacing)
+                       spacing, level)
 
 
 def wall_resistance(sources: HeadSources, centre: np.ndarray, rotation: np.ndarray,
@@ -171,6 +191,49 @@ def wall_resistance(sources: HeadSources, centre: np.ndarray, rotation: np.ndarr
     q0 = sources.inverse @ rigid_velocities(sources.surface)
     dq = np.linalg.solve(np.eye(image.shape[0]) + image, -image @ q0)
     return _loads(dq, sources.points)
+
+
+#: Chebyshev degree of a sphere's wall resistance in b/h (:func:`sphere_wall_resistance`).
+SPHERE_TABLE_DEGREE = 40
+
+
+@functools.lru_cache(maxsize=16)
+def _sphere_table(radius: float, level: int) -> np.ndarray:
+    """Chebyshev coefficients (degree + 1, 36) in ``u = b/h`` on [0, 1/(1 + MIN_WALL_GAP)] of
+    what a wall with normal +x adds to a sphere's resistance, its centre at height h (lab
+    axes; 0 at u = 0): :func:`wall_resistance` at the Chebyshev points, once per sphere."""
+    fit = head_sources(radius, 1.0, level)
+    top = 1.0 / (1.0 + MIN_WALL_GAP)
+    k = np.arange(SPHERE_TABLE_DEGREE + 1)
+    u = 0.5 * top * (1.0 - np.cos(math.pi * (k + 0.5) / (SPHERE_TABLE_DEGREE + 1)))
+    wall = Wall(np.zeros(3), np.array([1.0, 0.0, 0.0]))
+    values = np.array([wall_resistance(fit, np.array([radius / x, 0.0, 0.0]), np.eye(3),
+                                       wall).reshape(-1) for x in u])
+    return np.polynomial.chebyshev.chebfit(2.0 * u / top - 1.0, values, SPHERE_TABLE_DEGREE)
+
+
+def sphere_wall_resistance(sources: HeadSources, height: float, normal: np.ndarray,
+                           rotation: np.ndarray) -> np.ndarray:
+    """:func:`wall_resistance` of a sphere (aspect 1) from its table in b/h: a sphere's
+    depends only on its height, and turns with the wall's normal n and its body axes E as
+    ``Tᵀ ΔR T`` (blockwise) with ``T = W E``, W the rows (n, t₁, t₂) of a right-handed frame."""
+    if sources.aspect != 1.0:
+        raise ValueError("the table is a sphere's")
+    top = 1.0 / (1.0 + MIN_WALL_GAP)
+    u = sources.radius / float(height)
+    if top < u <= top * (1.0 + 1e-9):  # at the limit, to round-off
+        u = top
+    if not 0.0 < u <= top:
+        raise ValueError(f"height {height:g} outside the table (b/h <= {top:g})")
+    table = _sphere_table(sources.radius, sources.level)
+    R = np.polynomial.chebyshev.chebval(2.0 * u / top - 1.0, table).reshape(6, 6)
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    helper = np.array([0.0, 1.0, 0.0]) if abs(n[1]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    t1 = np.cross(helper, n)
+    t1 /= np.linalg.norm(t1)
+    W = np.stack([n, t1, np.cross(n, t1)])
+    turn = np.kron(np.eye(2), W @ np.asarray(rotation, float))
+    return turn.T @ R @ turn
 
 
 def surface_slip(sources: HeadSources) -> float:

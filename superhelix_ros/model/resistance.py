@@ -25,8 +25,8 @@ ESTIMATE_MODES = 0.85
 
 #: Largest phase a frozen gait may be asked at (beyond, a float keeps too few digits of it).
 MAX_PHASE = 1e6
-#: Largest distance of a wall (model lengths; beyond, the images are round-off).
-MAX_WALL_DISTANCE = 1e6
+#: Largest distance of a wall (model lengths; as a layout's largest extent).
+MAX_WALL_DISTANCE = 1e7
 
 
 def _estimate(solver, t: float, R: np.ndarray) -> float | None:
@@ -70,6 +70,20 @@ def helix_resistance(turns: float, pitch_angle_deg: float, eps: float, *, model:
     return R, resolution, _estimate(solver, 0.0, R)
 
 
+def head_error(gait: Gait, wall: bool) -> float:
+    """The head's part of an error estimate that the change of modes (and of its level) can
+    miss: its sources' surface slip where its flow comes from them and they are capped by
+    :data:`~.head_sources.MAX_POINTS` (the level below is then no coarser), or in free space
+    where its flow is theirs (a spheroid; a sphere's is closed-form). 0 without a head."""
+    head = gait.head
+    if head is None:
+        return 0.0
+    sources = head.sources()
+    if (wall and sources.capped) or (not wall and head.aspect != 1.0):
+        return sources.slip
+    return 0.0
+
+
 def gait_resistance(gait: Gait, t: float = 0.0, *, model: str = "sbt",
                     modes: int | None = None, wall_distance: float | None = None
                     ) -> tuple[np.ndarray, Resolution, float | None]:
@@ -87,10 +101,15 @@ def gait_resistance(gait: Gait, t: float = 0.0, *, model: str = "sbt",
     turn = np.kron(np.eye(2), rotation_z(-gait.K * gait.c * t))
     if wall_distance is None:
         R0 = solver.resistance(t)
-        return turn @ R0 @ turn.T, solver.resolution, _estimate(solver, t, R0)
+        estimate = _estimate(solver, t, R0)
+        if estimate is not None:
+            estimate = max(estimate, head_error(gait, False))
+        return turn @ R0 @ turn.T, solver.resolution, estimate
     if not (math.isfinite(wall_distance) and 0 < wall_distance <= MAX_WALL_DISTANCE):
         raise GaitError(f"wall distance = {wall_distance:g} is out of range: allowed "
                         f"0 < H <= {MAX_WALL_DISTANCE:g} model lengths")
+    if model != "sbt":
+        raise GaitError(f"a wall needs the non-local model: model = {model!r}, allowed 'sbt'")
     wall = Wall(np.array([-wall_distance, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
 
     def beside(s) -> np.ndarray:
@@ -98,11 +117,13 @@ def gait_resistance(gait: Gait, t: float = 0.0, *, model: str = "sbt",
                           ).resistance()
 
     R0 = beside(solver)
+    if solver.resolution.modes < 3:  # as in free space: too few modes to estimate from
+        return turn @ R0 @ turn.T, solver.resolution, None
     coarse = [make_solver(gait, model=model, modes=max(
         2, int(ESTIMATE_MODES * solver.resolution.modes)))]
     if gait.head is not None and gait.head.level > 0:  # the head's sources a level coarser
         coarse.append(make_solver(gait.replace(head=replace(gait.head,
                                                             level=gait.head.level - 1)),
                                   model=model, modes=solver.resolution.modes))
-    estimate = max(_block_change(R0, beside(s)) for s in coarse)
+    estimate = max([_block_change(R0, beside(s)) for s in coarse] + [head_error(gait, True)])
     return turn @ R0 @ turn.T, solver.resolution, estimate
