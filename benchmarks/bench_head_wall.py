@@ -21,6 +21,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
+from superhelix_ros.compute_policy import use_compute_policy  # noqa: E402
 from superhelix_ros.layouts import side_by_side  # noqa: E402
 from superhelix_ros.model.chirality import Chirality  # noqa: E402
 from superhelix_ros.model.head import Head  # noqa: E402
@@ -38,6 +39,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--periods", type=float, default=4.0)
     args = parser.parse_args()
+    use_compute_policy()
     print("fit of the sources (first use of a shape; cached after)")
     for aspect, level in ((1, 1), (1, 2), (2, 1), (3, 1), (5, 1), (10, 1)):
         head_sources.cache_clear()

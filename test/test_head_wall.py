@@ -241,15 +241,15 @@ def test_a_swimmer_s_speed_with_an_elongated_head_converges_under_refining_the_h
 
 def test_a_head_near_a_wall_is_judged_by_its_own_surface_and_named_when_it_crosses():
     """The clearance is the spheroid's own (its tilt towards the wall included), not its
-    bounding sphere's: an aspect-5 head lying along the wall 3 radii clear runs; tilted
+    bounding sphere's: an aspect-3 head lying along the wall 1.4 radii clear runs; tilted
     into the wall it is refused; through the wall it is said to cross it."""
     gait = gait_from(None, Chirality.parse("same"), R=1, K=1, r=0, c=0, N=2, a=0.02)
-    solver = make_solver(gait.replace(head=Head(0.5, 5.0)))
+    solver = make_solver(gait.replace(head=Head(0.5, 3.0)))
     centre = solver.head_centre
-    # its bounding sphere (radius 2.5) would reach 0.5 through this wall
-    along = Suspension([Placement(solver, 0.0)], Wall(np.array([-2.0, 0, 0]),
+    # its bounding sphere (radius 1.5) would reach 0.3 through this wall
+    along = Suspension([Placement(solver, 0.0)], Wall(np.array([-1.2, 0, 0]),
                                                        np.array([1.0, 0, 0])))
-    assert along._head_clearance(along.members[0]) == pytest.approx(1.5)
+    assert along._head_clearance(along.members[0]) == pytest.approx(0.7)
     tilt = np.array([[math.cos(0.5), 0, math.sin(0.5)], [0, 1, 0],
                      [-math.sin(0.5), 0, math.cos(0.5)]])
     with pytest.raises(ContactError, match="swimmer 0's head c"):
@@ -261,15 +261,16 @@ def test_a_head_near_a_wall_is_judged_by_its_own_surface_and_named_when_it_cross
                                                    np.array([1.0, 0, 0])))
 
 
-def test_resistance_beside_a_wall_says_what_it_cannot_estimate_and_counts_a_slender_head(
+def test_resistance_says_what_it_cannot_estimate_and_counts_a_spheroid_s_slip(
         capsys):
-    """Two modes are too few for an estimate (none is claimed); a head capped in points has
-    its surface slip in the estimate; RFT is refused with the option named."""
+    """Two modes are too few for an estimate (none is claimed); a spheroid's surface slip is
+    in the estimate (its flow is its sources'); RFT is refused with the option named."""
     args = ["resistance", "--R", "1", "--K", "1", "--r", "0", "--c", "0", "--N", "2", "--a",
             "0.02", "--chirality", "same", "--head-radius", "1.5", "--wall-distance", "6"]
     assert main(args + ["--modes", "2"]) == 0
     assert "no error estimate: 2 modes are too few" in capsys.readouterr().out
-    assert main(args + ["--head-aspect", "5", "--json"]) == 0
+    free = [a for a in args if a not in ("--wall-distance", "6")]
+    assert main(free + ["--head-aspect", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["head_slip"] > 1e-3 and out["error_estimate"] >= out["head_slip"]
     assert main(args + ["--model", "rft"]) == 2

@@ -354,7 +354,7 @@ def _screw_angle(screw) -> float:
 
 def _head(ctx: _Context) -> Path:
     radii = np.geomspace(0.1, 30.0, 2 if ctx.reduced else 8)
-    speeds = (0.0, 1.0) if ctx.reduced else HEAD_SPEEDS
+    speeds = (1.0,) if ctx.reduced else HEAD_SPEEDS
     rows: list[dict[str, Any]] = []
     total = len(HEAD_SPECIES) * len(CHIRALITIES) * len(speeds) * (len(radii) + 1)
     for name in HEAD_SPECIES:
