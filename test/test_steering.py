@@ -257,7 +257,7 @@ def _steer_the_helix(graph: Graph, mon: TopicMonitor) -> None:
     for msg in mon.received["/swimmer/odom"].since(arrived):
         assert np.linalg.norm(pose_arrays(msg)[0] - goal) < length  # stays within 1 length
     # every field sent: the steering strength, turning (in simulated time) below step-out
-    fields = mon.received["/swimmer/magnetic_field"].messages
+    fields = list(mon.received["/swimmer/magnetic_field"].messages)  # a snapshot: it grows
     assert len(fields) > 100
     b = np.array([[m.magnetic_field.x, m.magnetic_field.y, m.magnetic_field.z] for m in fields])
     t = np.array([from_time(m.header.stamp) for m in fields])

@@ -49,7 +49,7 @@ from scipy.sparse.linalg import LinearOperator, gmres
 from .errors import SuperhelixError
 from .filament import FilamentSolver, HeadBalance, Snapshot, Solution, solution_record
 from .head import faxen_rows, head_flow_fields
-from .head_sources import sphere_wall_resistance, wall_resistance
+from .head_sources import MIN_WALL_GAP, sphere_wall_resistance, wall_resistance
 from .wall import Wall, blake_image, rotated, stokeslet, wall_green
 
 __all__ = ["Placement", "PhaseResponse", "CoupledResult", "Suspension", "ContactError",
@@ -59,9 +59,9 @@ __all__ = ["Placement", "PhaseResponse", "CoupledResult", "Suspension", "Contact
 #: radii: the point-force (Stokeslet) picture of a neighbour's flow is off by O((a/d)²), a few
 #: per cent at this gap. Contact itself is outside the model.
 MIN_GAP_RADII = 5.0
-#: Nearest a head's bounding sphere may come to the wall, in its radii (a sphere's wall
-#: mobility is within 1e-3 of the exact one there at the default level).
-MIN_HEAD_GAP = 0.5
+#: Nearest a head may come to the wall, in its equatorial radii (a sphere's wall mobility is
+#: within 1.1e-3 of the exact one there at the default level; its table's range).
+MIN_HEAD_GAP = MIN_WALL_GAP
 #: Far interactions on coarse rules (docs/model.md §9.1): each filament's side of a kernel
 #: across a gap d is interpolated along its parameter from the fewest Gauss–Legendre nodes
 #: that interpolate ``1/|X(s') - p|`` to ``FAR_TOL`` (relative to its variation along the

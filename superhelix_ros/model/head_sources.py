@@ -34,8 +34,8 @@ __all__ = ["HeadSources", "head_sources", "wall_resistance", "sphere_wall_resist
            "surface_slip", "SPACINGS",
            "SOURCE_DEPTH", "DEFAULT_LEVEL", "rigid_velocities"]
 
-#: Nearest a sphere's surface may come to a wall, in its radii (its table's range; the
-#: coupling's own limit is :data:`~.coupling.MIN_HEAD_GAP`, the same).
+#: Nearest a head's surface may come to a wall, in its equatorial radii (a sphere's table's
+#: range; the coupling refuses nearer heads).
 MIN_WALL_GAP = 0.5
 #: Ring spacing over depth, by level (0 coarsest).
 SPACINGS = (1.0, 0.7, 0.5, 0.35)
