@@ -292,7 +292,8 @@ class _Member:
         self.head_lab = (None if self.head is None else
                          (self.position + rotation @ self.head.centre,
                           self.position + self.head.points @ rotation.T))
-        #: what a wall adds to the head's mobility, every reflection (set by the suspension)
+        #: what a wall adds to the head's mobility, every reflection (set by the suspension
+        #: beside a wall)
         self.wall_mobility: np.ndarray | None = None
         centre = self.lab.mean(axis=0)
         #: bounding sphere (centre, radius) of the nodes
@@ -397,6 +398,10 @@ class Suspension:
         self.far_field = far_field
         self._gaps: dict[tuple[int, int], float] = {}
         self._check_gaps()
+        if wall is not None:  # each head's own images, every reflection (see _blocks)
+            for m in self.members:
+                if m.head is not None:
+                    m.wall_mobility = m.head.wall_mobility(m.head_lab[0], m.rotation, wall)
         n = len(self.members)
         #: K_ij kernels (3, 3, P_i, S_j), body components, with the far rules (None: the
         #: solver's nodes) of their targets on i and sources on j; or None
@@ -489,7 +494,6 @@ class Suspension:
             if i == j and a.head is not None:
                 # the head's own images go through its wall mobility (every reflection)
                 G[:, :, -a.head_points:, -a.head_points:] = 0.0
-                a.wall_mobility = a.head.wall_mobility(a.head_lab[0], a.rotation, self.wall)
         else:
             G = rotated(stokeslet(x, y), a.rotation, b.rotation)
         P, S = G.shape[2], G.shape[3]

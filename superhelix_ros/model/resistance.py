@@ -98,7 +98,8 @@ def gait_resistance(gait: Gait, t: float = 0.0, *, model: str = "sbt",
         raise GaitError(f"t = {t:g} is out of range: allowed a finite phase, |t| <= "
                         f"{MAX_PHASE:g}")
     solver = make_solver(gait, model=model, modes=modes)
-    turn = np.kron(np.eye(2), rotation_z(-gait.K * gait.c * t))
+    shape = rotation_z(-gait.K * gait.c * t)  # Q: the c = 0 frame in the body frame
+    turn = np.kron(np.eye(2), shape)
     if wall_distance is None:
         R0 = solver.resistance(t)
         estimate = _estimate(solver, t, R0)
@@ -113,8 +114,7 @@ def gait_resistance(gait: Gait, t: float = 0.0, *, model: str = "sbt",
     wall = Wall(np.array([-wall_distance, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
 
     def beside(s) -> np.ndarray:
-        return Suspension([Placement(s, t, rotation_z(-gait.K * gait.c * t))], wall
-                          ).resistance()
+        return Suspension([Placement(s, t, shape)], wall).resistance()
 
     R0 = beside(solver)
     if solver.resolution.modes < 3:  # as in free space: too few modes to estimate from
